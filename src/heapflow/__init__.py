@@ -1,0 +1,36 @@
+"""heapflow: exact and numerical solutions of the BRdG thick-flow sandpile equations.
+
+The public names: the parameters (:class:`Material`, the inflows and the initial
+piles), :mod:`heapflow.exact` (the paper's closed forms), and the event records.
+Importing heapflow is cheap: xarray, matplotlib and numba load only when used.
+"""
+
+from . import exact
+from ._version import __version__
+from .events import Event, EventKind, FrontKind
+from .params import (
+    ConstantInflow,
+    CriticalPile,
+    EmptyBed,
+    LinearInflow,
+    Material,
+    TableInflow,
+    TablePile,
+)
+from .profiles import PiecewiseLinear
+
+__all__ = [
+    "ConstantInflow",
+    "CriticalPile",
+    "EmptyBed",
+    "Event",
+    "EventKind",
+    "FrontKind",
+    "LinearInflow",
+    "Material",
+    "PiecewiseLinear",
+    "TableInflow",
+    "TablePile",
+    "__version__",
+    "exact",
+]

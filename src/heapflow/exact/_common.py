@@ -1,0 +1,94 @@
+"""Helpers shared by the closed forms: input checks, index look-up, profile assembly."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from ..profiles import PiecewiseLinear
+
+
+def check_t(t, name: str = "t") -> np.ndarray:
+    """Times as a float array; a ValueError names any that is negative or not finite."""
+    arr = np.asarray(t, dtype=float)
+    bad = ~np.isfinite(arr) | (arr < 0.0)
+    if bad.any():
+        value = arr[bad].flat[0]
+        raise ValueError(f"{name} = {value!r}; times must be finite and >= 0")
+    return arr
+
+
+def check_x(x, name: str = "x") -> np.ndarray:
+    """Positions as a float array; a ValueError names any that is > 0 or not finite."""
+    arr = np.asarray(x, dtype=float)
+    bad = ~np.isfinite(arr) | (arr > 0.0)
+    if bad.any():
+        value = arr[bad].flat[0]
+        raise ValueError(
+            f"{name} = {value!r}; positions must be finite and <= 0 "
+            "(the wall is at x = 0, the pile at x < 0)"
+        )
+    return arr
+
+
+def check_scalar_t(t, name: str = "t") -> float:
+    arr = check_t(t, name)
+    if arr.ndim != 0:
+        raise ValueError(
+            f"{name} must be a single time, got an array of shape {arr.shape}"
+        )
+    return float(arr)
+
+
+def quadratic_index(
+    t: np.ndarray,
+    a: float,
+    b: float,
+    c: float,
+    node: Callable[[np.ndarray], np.ndarray],
+) -> np.ndarray:
+    """Largest integer m >= 0 with node(m) <= t, where node(m) = a m^2 + b m + c.
+
+    The quadratic is solved in closed form, then the integer is corrected by one step
+    either way so that round-off in the square root cannot misplace a point that lies
+    on a break line.
+    """
+    t = np.asarray(t, dtype=float)
+    disc = np.maximum(b * b + 4.0 * a * (t - c), 0.0)
+    # Stable root of a m^2 + b m + (c - t) = 0 for b >= 0 and b < 0 alike.
+    sq = np.sqrt(disc)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        if b >= 0.0:
+            root = np.where(sq + b > 0, 2.0 * (t - c) / (sq + b), 0.0)
+        else:
+            root = (sq - b) / (2.0 * a)
+    m = np.floor(np.maximum(root, 0.0)).astype(np.int64)
+    m = np.where(node(m + 1) <= t, m + 1, m)
+    m = np.where((m > 0) & (node(m) > t), m - 1, m)
+    return np.maximum(m, 0)
+
+
+def pile_profile(
+    f: Callable[[np.ndarray], np.ndarray], front: float, breaks
+) -> PiecewiseLinear:
+    """Profile of a field that is 0 ahead of ``front`` and linear between ``breaks``.
+
+    A non-zero right limit at the front becomes a jump from 0.
+    """
+    b = np.asarray(breaks, dtype=float)
+    b = np.unique(np.concatenate(([front, 0.0], b[(b > front) & (b < 0.0)])))
+    if b.size == 1:
+        # A pile of zero width (the very start): nothing there yet.
+        return PiecewiseLinear([front], [0.0])
+    prof = PiecewiseLinear.from_segments(f, b)
+    scale = float(np.max(np.abs(prof.y)))
+    if abs(prof.y[0]) <= 1e-12 * scale:
+        y = prof.y.copy()
+        y[0] = 0.0
+        prof = PiecewiseLinear(prof.x, y)
+    else:
+        prof = PiecewiseLinear(
+            np.concatenate(([front], prof.x)), np.concatenate(([0.0], prof.y))
+        )
+    return prof

@@ -1,0 +1,331 @@
+"""Model parameters, inflows and initial piles: frozen, self-validating dataclasses.
+
+Everything a problem is made of lives here, with its defaults. Nothing here imports
+NumPy-heavy machinery beyond ``numpy`` itself, nor any upper layer.
+
+Conventions (Dorogovtsev & Mendes, Sec. I): the wall is at ``x = 0``, the pile lies at
+``x <= 0`` and grains roll from right to left. Slopes are small-angle: ``theta_f`` is
+the tangent of the angle of repose, and a slope ``h_x > 0`` rises towards the wall.
+
+Units are arbitrary but consistent: a length unit [L] and a time unit [T]. Speeds are
+in [L/T], thicknesses and heights in [L], ``theta_f`` is dimensionless.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = [
+    "ConstantInflow",
+    "CriticalPile",
+    "EmptyBed",
+    "Inflow",
+    "InitialPile",
+    "LinearInflow",
+    "Material",
+    "TableInflow",
+    "TablePile",
+]
+
+
+def _finite(owner: str, name: str, value: float) -> float:
+    try:
+        value = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(
+            f"{owner}.{name} = {value!r} is not a number; a finite real is required"
+        ) from None
+    if not math.isfinite(value):
+        raise ValueError(f"{owner}.{name} = {value!r}; a finite number is required")
+    return value
+
+
+def _positive(owner: str, name: str, value: float) -> float:
+    value = _finite(owner, name, value)
+    if value <= 0.0:
+        raise ValueError(f"{owner}.{name} = {value!r}; it must be > 0")
+    return value
+
+
+def _nonnegative(owner: str, name: str, value: float) -> float:
+    value = _finite(owner, name, value)
+    if value < 0.0:
+        raise ValueError(f"{owner}.{name} = {value!r}; it must be >= 0")
+    return value
+
+
+def _table(owner: str, name: str, values: Sequence[float]) -> tuple[float, ...]:
+    try:
+        arr = np.asarray(values, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(
+            f"{owner}.{name} = {values!r} is not a list of numbers"
+        ) from None
+    if arr.ndim != 1:
+        raise ValueError(
+            f"{owner}.{name} must be a flat list of numbers, got {values!r}"
+        )
+    if arr.size < 1:
+        raise ValueError(f"{owner}.{name} is empty; at least one value is required")
+    bad = ~np.isfinite(arr)
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise ValueError(f"{owner}.{name}[{i}] = {arr[i]!r}; all values must be finite")
+    return tuple(float(a) for a in arr)
+
+
+def _strictly_increasing(owner: str, name: str, values: tuple[float, ...]) -> None:
+    for i in range(1, len(values)):
+        if not values[i] > values[i - 1]:
+            raise ValueError(
+                f"{owner}.{name} must be strictly increasing, but {name}[{i - 1}] = "
+                f"{values[i - 1]!r} and {name}[{i}] = {values[i]!r}"
+            )
+
+
+# --------------------------------------------------------------------------- material
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Material:
+    """The three constants of the BRdG thick-flow equations, Eq. (e1).
+
+    Parameters
+    ----------
+    v : float
+        Downhill speed of the rolling grains [L/T], > 0.
+    v_u : float
+        Uphill speed of the exchange fronts [L/T], > 0. ``v_u > v`` is usual but not
+        required.
+    theta_f : float
+        Angle of repose, as the tangent of the angle (small-angle model) [-], > 0.
+    """
+
+    v: float = 1.0
+    v_u: float = 1.0 / 0.3
+    theta_f: float = 0.5
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "v", _positive("Material", "v", self.v))
+        object.__setattr__(self, "v_u", _positive("Material", "v_u", self.v_u))
+        object.__setattr__(
+            self, "theta_f", _positive("Material", "theta_f", self.theta_f)
+        )
+
+
+# ---------------------------------------------------------------------------- inflows
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class ConstantInflow:
+    """Constant rolling thickness at the wall, ``r(0, t) = r0`` (Sec. II A).
+
+    Parameters
+    ----------
+    r0 : float
+        Thickness of the incoming rolling layer [L], >= 0. The flux poured is
+        ``v * r0`` [L^2/T].
+    """
+
+    r0: float = 0.1
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "r0", _nonnegative("ConstantInflow", "r0", self.r0))
+
+    def thickness(self, t):
+        """Rolling thickness at the wall, r0(t) [L]."""
+        return np.full_like(np.asarray(t, dtype=float), self.r0)
+
+    def cumulative(self, t):
+        """Integral of r0 over [0, t] [L T]; the poured amount is ``v`` times this."""
+        return self.r0 * np.asarray(t, dtype=float)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class LinearInflow:
+    """Linearly growing input, ``r(0, t) = v0 * t`` (Sec. II B).
+
+    Parameters
+    ----------
+    v0 : float
+        Growth rate of the incoming thickness [L/T], > 0.
+    """
+
+    v0: float = 0.1
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "v0", _positive("LinearInflow", "v0", self.v0))
+
+    def thickness(self, t):
+        """Rolling thickness at the wall, r0(t) = v0 t [L]."""
+        return self.v0 * np.asarray(t, dtype=float)
+
+    def cumulative(self, t):
+        """Integral of r0 over [0, t] [L T]."""
+        t = np.asarray(t, dtype=float)
+        return 0.5 * self.v0 * t * t
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class TableInflow:
+    """Piecewise-linear input thickness r0(t), given at sorted times.
+
+    Between the nodes r0 is interpolated linearly; after the last node it keeps the
+    last value; before the first node it keeps the first value.
+
+    Parameters
+    ----------
+    t : sequence of float
+        Node times [T], strictly increasing, the first >= 0.
+    r0 : sequence of float
+        Thickness at the wall at each node [L], each >= 0, same length as ``t``.
+    """
+
+    t: tuple[float, ...] = (0.0, 1.0)
+    r0: tuple[float, ...] = (0.1, 0.1)
+
+    def __post_init__(self) -> None:
+        t = _table("TableInflow", "t", self.t)
+        r0 = _table("TableInflow", "r0", self.r0)
+        if len(t) != len(r0):
+            raise ValueError(
+                f"TableInflow.t has {len(t)} values but TableInflow.r0 has {len(r0)}; "
+                "they must have equal length"
+            )
+        _strictly_increasing("TableInflow", "t", t)
+        if t[0] < 0.0:
+            raise ValueError(f"TableInflow.t[0] = {t[0]!r}; times must be >= 0")
+        for i, value in enumerate(r0):
+            if value < 0.0:
+                raise ValueError(f"TableInflow.r0[{i}] = {value!r}; it must be >= 0")
+        object.__setattr__(self, "t", t)
+        object.__setattr__(self, "r0", r0)
+
+    def thickness(self, t):
+        """Rolling thickness at the wall, r0(t) [L], linear between nodes."""
+        return np.interp(np.asarray(t, dtype=float), self.t, self.r0)
+
+    def cumulative(self, t):
+        """Integral of r0 over [0, t] [L T], exact for the piecewise-linear table."""
+        t = np.asarray(t, dtype=float)
+        nodes = np.concatenate(([0.0], np.asarray(self.t)))
+        nodes = np.unique(nodes)
+        vals = np.interp(nodes, self.t, self.r0)
+        cum = np.concatenate(
+            ([0.0], np.cumsum(0.5 * (vals[1:] + vals[:-1]) * np.diff(nodes)))
+        )
+        idx = np.clip(np.searchsorted(nodes, t, side="right") - 1, 0, len(nodes) - 1)
+        left = nodes[idx]
+        r_left = vals[idx]
+        r_t = np.interp(t, self.t, self.r0)
+        return cum[idx] + 0.5 * (r_left + r_t) * (t - left)
+
+
+Inflow = ConstantInflow | LinearInflow | TableInflow
+
+
+# ----------------------------------------------------------------------- initial piles
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class EmptyBed:
+    """No grains at t = 0: r(x, 0) = h(x, 0) = 0 (Sec. II)."""
+
+    def breakpoints(
+        self, theta_f: float
+    ) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        """Nodes (x, h) of the static profile [L]: the bed is empty."""
+        return (0.0,), (0.0,)
+
+    def mass(self, theta_f: float) -> float:
+        """Grains initially present, integral of h + r [L^2]."""
+        return 0.0
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class CriticalPile:
+    """A pile at the critical slope, h(x, 0) = theta_f (x + d) on -d < x < 0 (Sec. III).
+
+    Parameters
+    ----------
+    d : float
+        Horizontal size of the initial pile [L], >= 0 (``d = 0`` is the empty bed).
+    """
+
+    d: float = 1.0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "d", _nonnegative("CriticalPile", "d", self.d))
+
+    def breakpoints(
+        self, theta_f: float
+    ) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        """Nodes (x, h) of the initial static profile [L]."""
+        return (-self.d, 0.0), (0.0, theta_f * self.d)
+
+    def mass(self, theta_f: float) -> float:
+        """Grains initially present, theta_f d^2 / 2 [L^2]."""
+        return 0.5 * theta_f * self.d**2
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class TablePile:
+    """A piecewise-linear initial static profile h(x, 0), given at nodes.
+
+    Beyond the first node (further from the wall) h = 0 is assumed, so a first node with
+    ``h > 0`` is a vertical step. Between the last node and the wall, h keeps the last
+    value.
+
+    Parameters
+    ----------
+    x : sequence of float
+        Node positions [L], strictly increasing, all <= 0 (the wall is at x = 0).
+    h : sequence of float
+        Static height at each node [L], each >= 0, same length as ``x``.
+    """
+
+    x: tuple[float, ...] = (-1.0, 0.0)
+    h: tuple[float, ...] = (0.0, 0.5)
+
+    def __post_init__(self) -> None:
+        x = _table("TablePile", "x", self.x)
+        h = _table("TablePile", "h", self.h)
+        if len(x) != len(h):
+            raise ValueError(
+                f"TablePile.x has {len(x)} values but TablePile.h has {len(h)}; "
+                "they must have equal length"
+            )
+        _strictly_increasing("TablePile", "x", x)
+        for i, value in enumerate(x):
+            if value > 0.0:
+                raise ValueError(
+                    f"TablePile.x[{i}] = {value!r}; the pile lies at x <= 0 "
+                    "(the wall is at x = 0)"
+                )
+        for i, value in enumerate(h):
+            if value < 0.0:
+                raise ValueError(f"TablePile.h[{i}] = {value!r}; it must be >= 0")
+        object.__setattr__(self, "x", x)
+        object.__setattr__(self, "h", h)
+
+    def breakpoints(
+        self, theta_f: float
+    ) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        """Nodes (x, h) of the initial static profile [L], extended to the wall."""
+        x, h = list(self.x), list(self.h)
+        if x[-1] < 0.0:
+            x.append(0.0)
+            h.append(h[-1])
+        return tuple(x), tuple(h)
+
+    def mass(self, theta_f: float) -> float:
+        """Grains initially present, the integral of h [L^2] (trapezoid, exact)."""
+        x, h = self.breakpoints(theta_f)
+        return float(np.sum(0.5 * (np.add(h[1:], h[:-1])) * np.diff(x)))
+
+
+InitialPile = EmptyBed | CriticalPile | TablePile

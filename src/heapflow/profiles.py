@@ -1,0 +1,208 @@
+"""Piecewise-linear profiles in x, with jumps allowed: the shape of every exact state.
+
+The closed forms of the paper and the exact event-driven solver both produce states
+whose r(x) and h(x) are piecewise linear, possibly with jumps (the jump front of r
+for t < t1). :class:`PiecewiseLinear` stores them as nodes ``(x_i, y_i)`` with
+non-decreasing ``x``. A jump at ``x_j`` is two consecutive nodes with the same ``x``:
+the first carries the left limit, the second the right limit. The profile is
+right-continuous at a jump and constant beyond its first and last node.
+
+This module is core: NumPy only.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["PiecewiseLinear"]
+
+
+@dataclass(frozen=True, slots=True)
+class PiecewiseLinear:
+    """A piecewise-linear function y(x), with jumps where a node repeats.
+
+    Parameters
+    ----------
+    x : array_like
+        Node positions [L], non-decreasing; a value may appear at most twice (a jump).
+    y : array_like
+        Values at the nodes [L] (a thickness or a height).
+    """
+
+    x: np.ndarray
+    y: np.ndarray
+
+    def __init__(self, x: Sequence[float], y: Sequence[float]) -> None:
+        xa = np.array(x, dtype=float, copy=True).reshape(-1)
+        ya = np.array(y, dtype=float, copy=True).reshape(-1)
+        if xa.size != ya.size:
+            raise ValueError(
+                f"PiecewiseLinear: x has {xa.size} nodes but y has {ya.size}"
+            )
+        if xa.size == 0:
+            raise ValueError("PiecewiseLinear: at least one node is required")
+        if not (np.all(np.isfinite(xa)) and np.all(np.isfinite(ya))):
+            raise ValueError("PiecewiseLinear: nodes must be finite")
+        dx = np.diff(xa)
+        if np.any(dx < 0):
+            i = int(np.argmax(dx < 0))
+            raise ValueError(
+                f"PiecewiseLinear: x must be non-decreasing, but x[{i}] = {xa[i]!r} "
+                f"> x[{i + 1}] = {xa[i + 1]!r}"
+            )
+        if np.any((dx[1:] == 0) & (dx[:-1] == 0)):
+            raise ValueError(
+                "PiecewiseLinear: a node may repeat at most twice (a jump)"
+            )
+        xa.setflags(write=False)
+        ya.setflags(write=False)
+        object.__setattr__(self, "x", xa)
+        object.__setattr__(self, "y", ya)
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def from_segments(
+        cls, f: Callable[[np.ndarray], np.ndarray], breaks: Sequence[float]
+    ) -> PiecewiseLinear:
+        """Build the profile of a function known to be linear between ``breaks``.
+
+        ``f`` is sampled at two interior points of each segment and each linear piece
+        is extrapolated to its ends, so the left and right limits at every break are
+        exact (to round-off) and jumps are found without sampling at the break.
+
+        Parameters
+        ----------
+        f : callable
+            Vectorised function of x, linear on each segment.
+        breaks : sequence of float
+            Sorted positions [L]; duplicates and zero-length segments are dropped.
+        """
+        b = np.unique(np.asarray(breaks, dtype=float))
+        if b.size == 1:
+            return cls(b, f(b))
+        left, right = b[:-1], b[1:]
+        w = right - left
+        p1 = f(left + w / 3.0)
+        p2 = f(left + 2.0 * w / 3.0)
+        slope = (p2 - p1) / (w / 3.0)
+        y_left = p1 - slope * (w / 3.0)
+        y_right = p2 + slope * (w / 3.0)
+        xs = [left[0]]
+        ys = [y_left[0]]
+        for i in range(1, b.size - 1):
+            a, c = y_right[i - 1], y_left[i]
+            scale = max(abs(a), abs(c), 1e-300)
+            if abs(a - c) <= 1e-9 * scale:
+                xs.append(b[i])
+                ys.append(0.5 * (a + c))
+            else:
+                xs.extend((b[i], b[i]))
+                ys.extend((a, c))
+        xs.append(right[-1])
+        ys.append(y_right[-1])
+        return cls(xs, ys)
+
+    # -------------------------------------------------------------------- evaluation
+    def __call__(self, xq) -> np.ndarray:
+        """Evaluate at ``xq`` (right limit at a jump; constant beyond the nodes)."""
+        return self._eval(np.asarray(xq, dtype=float), side="right")
+
+    def left_limit(self, xq) -> np.ndarray:
+        """Evaluate the left limit y(xq^-)."""
+        return self._eval(np.asarray(xq, dtype=float), side="left")
+
+    def _eval(self, xq: np.ndarray, side: str) -> np.ndarray:
+        x, y = self.x, self.y
+        if x.size == 1:
+            return np.full_like(xq, y[0], dtype=float)
+        idx = np.searchsorted(x, xq, side=side) - 1
+        idx = np.clip(idx, 0, x.size - 2)
+        x0, x1 = x[idx], x[idx + 1]
+        y0, y1 = y[idx], y[idx + 1]
+        w = x1 - x0
+        with np.errstate(divide="ignore", invalid="ignore"):
+            frac = np.where(w > 0, (xq - x0) / np.where(w > 0, w, 1.0), 1.0)
+        frac = np.clip(frac, 0.0, 1.0)
+        return y0 + (y1 - y0) * frac
+
+    # --------------------------------------------------------------------- structure
+    @property
+    def breakpoints(self) -> np.ndarray:
+        """Distinct node positions [L]."""
+        return np.unique(self.x)
+
+    def pieces(self) -> list[tuple[float, float, float]]:
+        """The straight pieces as ``(x_left, x_right, slope)``; jumps are skipped.
+
+        Adjacent pieces with the same slope (to 1e-9 relative) and no jump between
+        them are merged into one.
+        """
+        out: list[tuple[float, float, float]] = []
+        for i in range(self.x.size - 1):
+            w = self.x[i + 1] - self.x[i]
+            if w <= 0:
+                continue
+            s = (self.y[i + 1] - self.y[i]) / w
+            if out and out[-1][1] == self.x[i] and _same(out[-1][2], s):
+                # Only merge across a node that is not a jump.
+                if self.y[i] == self.y[i - 1] or self.x[i - 1] != self.x[i]:
+                    out[-1] = (out[-1][0], float(self.x[i + 1]), out[-1][2])
+                    continue
+            out.append((float(self.x[i]), float(self.x[i + 1]), float(s)))
+        return out
+
+    def slope(self, xq) -> np.ndarray:
+        """Slope dy/dx at ``xq`` (right derivative; 0 beyond the nodes) [-]."""
+        xq = np.asarray(xq, dtype=float)
+        x, y = self.x, self.y
+        if x.size == 1:
+            return np.zeros_like(xq)
+        idx = np.searchsorted(x, xq, side="right") - 1
+        inside = (idx >= 0) & (idx <= x.size - 2)
+        idx = np.clip(idx, 0, x.size - 2)
+        w = x[idx + 1] - x[idx]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            s = np.where(w > 0, (y[idx + 1] - y[idx]) / np.where(w > 0, w, 1.0), 0.0)
+        return np.where(inside, s, 0.0)
+
+    def integral(self, a: float | None = None, b: float | None = None) -> float:
+        """Exact integral of y over [a, b] [L^2]; defaults to the node span."""
+        lo = self.x[0] if a is None else float(a)
+        hi = self.x[-1] if b is None else float(b)
+        if hi < lo:
+            return -self.integral(hi, lo)
+        inner = self.x[(self.x > lo) & (self.x < hi)]
+        xs = np.concatenate(([lo], inner, [hi]))
+        # Sample left/right limits so that jumps inside [a, b] integrate correctly.
+        yr = self(xs[:-1])
+        yl = self.left_limit(xs[1:])
+        return float(np.sum(0.5 * (yr + yl) * np.diff(xs)))
+
+    def shift(self, dx: float) -> PiecewiseLinear:
+        """The same profile translated by ``dx`` [L]."""
+        return PiecewiseLinear(self.x + dx, self.y)
+
+    def __add__(self, other: PiecewiseLinear) -> PiecewiseLinear:
+        nodes = np.unique(np.concatenate((self.x, other.x)))
+        left = self.left_limit(nodes) + other.left_limit(nodes)
+        right = self(nodes) + other(nodes)
+        xs: list[float] = []
+        ys: list[float] = []
+        for u, lv, rv in zip(nodes, left, right, strict=True):
+            if lv != rv and u != nodes[0]:
+                xs.extend((u, u))
+                ys.extend((lv, rv))
+            else:
+                xs.append(u)
+                ys.append(rv)
+        return PiecewiseLinear(xs, ys)
+
+    def __repr__(self) -> str:
+        return f"PiecewiseLinear(x={self.x.tolist()!r}, y={self.y.tolist()!r})"
+
+
+def _same(a: float, b: float) -> bool:
+    return abs(a - b) <= 1e-9 * max(abs(a), abs(b), 1e-300)

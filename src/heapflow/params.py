@@ -27,6 +27,7 @@ __all__ = [
     "InitialPile",
     "LinearInflow",
     "Material",
+    "Problem",
     "TableInflow",
     "TablePile",
 ]
@@ -329,3 +330,53 @@ class TablePile:
 
 
 InitialPile = EmptyBed | CriticalPile | TablePile
+
+
+# ---------------------------------------------------------------------------- problem
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Problem:
+    """A complete scenario: the material, what is poured, and the initial pile.
+
+    Parameters
+    ----------
+    material : Material
+        v, v_u [L/T] and theta_f [-].
+    inflow : ConstantInflow | LinearInflow | TableInflow
+        The rolling thickness r0(t) imposed at the wall x = 0 [L].
+    initial : EmptyBed | CriticalPile | TablePile
+        The static profile h(x, 0) [L]; no grains roll at t = 0.
+    """
+
+    material: Material = Material()
+    inflow: Inflow = ConstantInflow()
+    initial: InitialPile = EmptyBed()
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.material, Material):
+            raise ValueError(
+                f"Problem.material = {self.material!r}; a heapflow.Material is required"
+            )
+        if not isinstance(self.inflow, ConstantInflow | LinearInflow | TableInflow):
+            raise ValueError(
+                f"Problem.inflow = {self.inflow!r}; allowed: ConstantInflow, "
+                "LinearInflow, TableInflow"
+            )
+        if not isinstance(self.initial, EmptyBed | CriticalPile | TablePile):
+            raise ValueError(
+                f"Problem.initial = {self.initial!r}; allowed: EmptyBed, CriticalPile, "
+                "TablePile"
+            )
+
+    def initial_profile(self) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        """Nodes (x, h) of h(x, 0) [L]; h = 0 beyond the first node."""
+        return self.initial.breakpoints(self.material.theta_f)
+
+    def initial_mass(self) -> float:
+        """Grains present at t = 0 [L^2]."""
+        return self.initial.mass(self.material.theta_f)
+
+    def poured(self, t):
+        """Grains poured through the wall up to t, v * integral of r0 [L^2], Eq. (e2001)."""
+        return self.material.v * self.inflow.cumulative(t)

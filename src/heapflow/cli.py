@@ -1,0 +1,235 @@
+"""The ``heapflow`` command line: a thin argparse layer over the library.
+
+Each subcommand parses its arguments, calls the library and prints. No physics lives
+here. Errors are one line on stderr and exit code 2, never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from collections.abc import Sequence
+
+from ._version import __version__
+
+__all__ = ["main"]
+
+
+class CliError(Exception):
+    """A user error: printed as one line, exit code 2."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str):  # argparse's own errors: one line, exit 2
+        raise CliError(message)
+
+
+# ------------------------------------------------------------------------ exact
+
+
+def _add_exact(sub) -> None:
+    p = sub.add_parser(
+        "exact",
+        help="print the events and headline numbers of a closed-form case",
+        description=(
+            "Closed-form solution of one of the paper's cases: 'empty' (case i, "
+            "constant input), 'linear' (case i', r0 = v0 t) or 'critical' (case ii)."
+        ),
+    )
+    p.add_argument("case", choices=("empty", "linear", "critical"))
+    p.add_argument("--v", type=float, default=1.0, help="downhill speed v [L/T]")
+    p.add_argument(
+        "--v-u", type=float, default=1.0 / 0.3, help="uphill speed v_u [L/T]"
+    )
+    p.add_argument(
+        "--theta-f", type=float, default=0.5, help="angle of repose, tan [-]"
+    )
+    p.add_argument("--r0", type=float, help="input thickness r0 [L] (empty, critical)")
+    p.add_argument("--v0", type=float, help="input growth rate v0 [L/T] (linear)")
+    p.add_argument("--d", type=float, help="size of the critical pile d [L] (critical)")
+    p.add_argument("--t-max", type=float, help="last event time to list [T]")
+    p.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    p.set_defaults(func=_run_exact)
+
+
+def _exact_report(args) -> dict:
+    from . import exact
+    from .params import Material
+
+    material = Material(v=args.v, v_u=args.v_u, theta_f=args.theta_f)
+    report: dict = {
+        "case": args.case,
+        "material": {"v": material.v, "v_u": material.v_u, "theta_f": material.theta_f},
+    }
+    if args.case == "linear":
+        if args.v0 is None:
+            raise CliError("--v0 is required for the 'linear' case")
+        if args.r0 is not None or args.d is not None:
+            raise CliError("the 'linear' case takes --v0 only, not --r0 or --d")
+        sol = exact.empty_linear(material, args.v0)
+        report["inflow"] = {"v0": sol.v0}
+        report["headline"] = {
+            "v_d": sol.front_speed,
+            "v0_star": sol.critical_rate,
+            "static_slope": sol.static_slope,
+            "rolling_slope": sol.rolling_slope,
+        }
+        t_max = args.t_max if args.t_max is not None else 1.0
+        report["events"] = []
+        report["front"] = _intervals(sol.front_intervals(t_max))
+        return report
+    if args.r0 is None:
+        raise CliError(f"--r0 is required for the '{args.case}' case")
+    if args.v0 is not None:
+        raise CliError(f"the '{args.case}' case takes --r0, not --v0")
+    if args.case == "empty":
+        if args.d is not None:
+            raise CliError("the 'empty' case takes no --d; use the 'critical' case")
+        sol = exact.empty_constant(material, args.r0)
+        t_max = args.t_max if args.t_max is not None else float(sol.event_time(8))
+        report["inflow"] = {"r0": sol.r0}
+        report["headline"] = {
+            "layer_width": sol.layer_width,
+            "layer_thickness": sol.layer_thickness,
+            "t1": float(sol.event_time(1)),
+            "t2": float(sol.event_time(2)),
+            "v_d": -float(
+                sol.front_speed(0.5 * (sol.event_time(1) + sol.event_time(3)))
+            ),
+            "v0_star": exact.empty_linear(material, 1.0).critical_rate,
+        }
+    else:
+        if args.d is None:
+            raise CliError("--d is required for the 'critical' case")
+        sol = exact.critical_pile(material, args.r0, args.d)
+        t_max = args.t_max if args.t_max is not None else sol.event_time("t8")
+        report["inflow"] = {"r0": sol.r0}
+        report["initial"] = {"d": sol.d}
+        report["headline"] = {
+            "layer_width": sol.layer_width,
+            "layer_thickness": sol.layer_thickness,
+            "motionless_interval": sol.motionless_interval,
+            "critical_d": sol.critical_d,
+            "v_d": -float(
+                sol.front_speed(0.5 * (sol.event_time("t1") + sol.event_time("t3-")))
+            ),
+            "v0_star": exact.empty_linear(material, 1.0).critical_rate,
+        }
+    report["events"] = [
+        {"label": e.label, "t": e.t, "x": e.x, "kind": e.kind.value}
+        for e in sol.events(t_max)
+    ]
+    report["front"] = _intervals(sol.front_intervals(t_max))
+    return report
+
+
+def _intervals(rows) -> list[dict]:
+    return [
+        {"t_start": a, "t_end": b, "velocity": c, "kind": k.value}
+        for a, b, c, k in rows
+    ]
+
+
+def _fmt(x: float) -> str:
+    return f"{x:.10g}" if math.isfinite(x) else str(x)
+
+
+def _table(headers: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
+    widths = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(headers)]
+    lines = ["  ".join(h.ljust(w) for h, w in zip(headers, widths, strict=True))]
+    lines.append("  ".join("-" * w for w in widths))
+    lines += [
+        "  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)) for r in rows
+    ]
+    return "\n".join(lines)
+
+
+def _run_exact(args) -> int:
+    report = _exact_report(args)
+    if args.json:
+        print(json.dumps(report, indent=2))
+        return 0
+    out = [
+        f"heapflow exact {args.case}: "
+        + ", ".join(f"{k}={_fmt(v)}" for k, v in report["material"].items())
+        + ", "
+        + ", ".join(f"{k}={_fmt(v)}" for k, v in report["inflow"].items())
+    ]
+    if "initial" in report:
+        out[0] += f", d={_fmt(report['initial']['d'])}"
+    out.append("")
+    out.append("Headline numbers")
+    out.append(
+        _table(
+            ("quantity", "value"), [(k, _fmt(v)) for k, v in report["headline"].items()]
+        )
+    )
+    if report["events"]:
+        out.append("")
+        out.append("Events")
+        out.append(
+            _table(
+                ("label", "t", "x", "kind"),
+                [
+                    (e["label"], _fmt(e["t"]), _fmt(e["x"]), e["kind"])
+                    for e in report["events"]
+                ],
+            )
+        )
+    out.append("")
+    out.append("Front")
+    out.append(
+        _table(
+            ("t_start", "t_end", "dx_f/dt", "kind"),
+            [
+                (_fmt(f["t_start"]), _fmt(f["t_end"]), _fmt(f["velocity"]), f["kind"])
+                for f in report["front"]
+            ],
+        )
+    )
+    print("\n".join(out))
+    return 0
+
+
+# ------------------------------------------------------------------------- main
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(
+        prog="heapflow",
+        description="Exact and numerical solutions of the BRdG thick-flow sandpile model.",
+    )
+    parser.add_argument(
+        "--version", action="version", version=f"heapflow {__version__}"
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    # One registration line per command; each _add_* lives with its own command.
+    _add_exact(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the ``heapflow`` command; returns the exit code (2 on a user error)."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+        if getattr(args, "func", None) is None:
+            parser.print_help()
+            return 0
+        return int(args.func(args))
+    except (CliError, ValueError) as exc:
+        print(f"heapflow: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("heapflow: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:
+        # The reader (e.g. `| head`) went away; that is not an error of ours.
+        sys.stderr.close()
+        return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())

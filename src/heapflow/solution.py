@@ -1,0 +1,88 @@
+"""The result of :func:`heapflow.solve`: one frozen record, whatever the method.
+
+It holds plain NumPy data; :meth:`Solution.to_dataset` turns it into an
+``xarray.Dataset`` (xarray is imported there, not here).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .events import Event
+from .params import Problem
+from .profiles import PiecewiseLinear
+
+__all__ = ["Solution"]
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Solution:
+    """A solved problem.
+
+    Attributes
+    ----------
+    t : ndarray, shape (n_t,)
+        Output times [T].
+    x : ndarray, shape (n_x,)
+        Output positions [L] (cell centres for the grid method), x <= 0.
+    r, h : ndarray, shape (n_t, n_x)
+        Rolling thickness and static height [L] at each output time and position.
+    front : ndarray, shape (n_t,)
+        Foot of the pile, the leftmost x where h + r > 0 [L].
+    events : tuple of Event
+        Events in time order.
+    diagnostics : mapping of str to ndarray, each shape (n_t,)
+        ``wall_height`` [L], ``total`` (integral of h + r) [L^2], ``poured`` (initial
+        pile plus grains poured) [L^2] and ``mass_defect`` (total - poured) [L^2].
+    problem : Problem
+        The problem solved.
+    method : str
+        ``"grid"`` or ``"exact"``.
+    options : mapping
+        The resolved solver options (dx, scheme, ...).
+    status : int
+        0 on success.
+    message : str
+        Human-readable outcome.
+    stats : mapping
+        Work counters: steps, cells, cpu_time [s], ...
+    dense : callable or None
+        For the exact method, ``dense(t) -> (r, h)`` as :class:`PiecewiseLinear`.
+    """
+
+    t: np.ndarray
+    x: np.ndarray
+    r: np.ndarray
+    h: np.ndarray
+    front: np.ndarray
+    events: tuple[Event, ...]
+    diagnostics: Mapping[str, np.ndarray]
+    problem: Problem
+    method: str
+    options: Mapping[str, Any] = field(default_factory=dict)
+    status: int = 0
+    message: str = ""
+    stats: Mapping[str, Any] = field(default_factory=dict)
+    dense: Callable[[float], tuple[PiecewiseLinear, PiecewiseLinear]] | None = None
+
+    @property
+    def success(self) -> bool:
+        return self.status == 0
+
+    def sol(self, t: float) -> tuple[PiecewiseLinear, PiecewiseLinear]:
+        """The exact state ``(r, h)`` at any time (exact method only)."""
+        if self.dense is None:
+            raise ValueError(
+                f"method = {self.method!r} has no dense output; use method='exact'"
+            )
+        return self.dense(t)
+
+    def to_dataset(self):
+        """This solution as an ``xarray.Dataset`` with units (see :mod:`heapflow.io`)."""
+        from .io import to_dataset
+
+        return to_dataset(self)

@@ -199,7 +199,8 @@ def _run_exact(args) -> int:
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="heapflow",
-        description="Exact and numerical solutions of the BRdG thick-flow sandpile model.",
+        description="Exact and numerical solutions of the BRdG thick-flow sandpile "
+        "model.",
     )
     parser.add_argument(
         "--version", action="version", version=f"heapflow {__version__}"

@@ -75,7 +75,9 @@ def _table(owner: str, name: str, values: Sequence[float]) -> tuple[float, ...]:
     bad = ~np.isfinite(arr)
     if bad.any():
         i = int(np.argmax(bad))
-        raise ValueError(f"{owner}.{name}[{i}] = {arr[i]!r}; all values must be finite")
+        raise ValueError(
+            f"{owner}.{name}[{i}] = {float(arr[i])!r}; all values must be finite"
+        )
     return tuple(float(a) for a in arr)
 
 
@@ -378,5 +380,5 @@ class Problem:
         return self.initial.mass(self.material.theta_f)
 
     def poured(self, t):
-        """Grains poured through the wall up to t, v * integral of r0 [L^2], Eq. (e2001)."""
+        """Grains poured through the wall up to t, v * int r0 dt [L^2], Eq. (e2001)."""
         return self.material.v * self.inflow.cumulative(t)

@@ -46,7 +46,7 @@ def riemann_weight(material: Material) -> float:
 
 
 def deposit_slope(material: Material) -> float:
-    """Static slope a = v_u theta_f / (v + v_u) laid down behind a jump front [-], Eq. (e3)."""
+    """Slope a = v_u theta_f / (v + v_u) laid behind a jump front [-], Eq. (e3)."""
     return material.v_u * material.theta_f / (material.v + material.v_u)
 
 
@@ -67,7 +67,7 @@ def layer_width(material: Material, r0: float) -> float:
 
 
 def layer_thickness(material: Material, r0: float) -> float:
-    """Vertical thickness of one layer at the wall, (v + v_u) r0 / v_u [L], Eq. (e11)."""
+    """Vertical thickness of a layer at the wall, (v + v_u) r0 / v_u [L], Eq. (e11)."""
     return (material.v + material.v_u) * r0 / material.v_u
 
 

@@ -92,9 +92,12 @@ class PiecewiseLinear:
         y_right = p2 + slope * (w / 3.0)
         xs = [left[0]]
         ys = [y_left[0]]
+        # Limits that differ by round-off of the whole profile are no jump.
+        scale = max(
+            float(np.max(np.abs(y_left))), float(np.max(np.abs(y_right))), 1e-300
+        )
         for i in range(1, b.size - 1):
             a, c = y_right[i - 1], y_left[i]
-            scale = max(abs(a), abs(c), 1e-300)
             if abs(a - c) <= 1e-9 * scale:
                 xs.append(b[i])
                 ys.append(0.5 * (a + c))
@@ -123,10 +126,14 @@ class PiecewiseLinear:
         x0, x1 = x[idx], x[idx + 1]
         y0, y1 = y[idx], y[idx + 1]
         w = x1 - x0
+        # A zero-width segment is a jump: its right end is the right limit.
+        at_jump = 1.0 if side == "right" else 0.0
         with np.errstate(divide="ignore", invalid="ignore"):
-            frac = np.where(w > 0, (xq - x0) / np.where(w > 0, w, 1.0), 1.0)
+            frac = np.where(w > 0, (xq - x0) / np.where(w > 0, w, 1.0), at_jump)
         frac = np.clip(frac, 0.0, 1.0)
-        return y0 + (y1 - y0) * frac
+        out = y0 + (y1 - y0) * frac
+        # Constant beyond the end nodes, whatever the end segments are.
+        return np.where(xq < x[0], y[0], np.where(xq > x[-1], y[-1], out))
 
     # --------------------------------------------------------------------- structure
     @property

@@ -82,7 +82,7 @@ class Solution:
         return self.dense(t)
 
     def to_dataset(self):
-        """This solution as an ``xarray.Dataset`` with units (see :mod:`heapflow.io`)."""
+        """This solution as an ``xarray.Dataset`` with units (:mod:`heapflow.io`)."""
         from .io import to_dataset
 
         return to_dataset(self)

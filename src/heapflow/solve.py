@@ -35,7 +35,8 @@ def _check_times(t_end: float, t_eval) -> tuple[float, np.ndarray | None]:
     bad = ~np.isfinite(te) | (te < 0.0) | (te > t_end)
     if bad.any():
         raise ValueError(
-            f"t_eval contains {te[bad][0]!r}; every output time must lie in [0, {t_end!r}]"
+            f"t_eval contains {float(te[bad][0])!r}; every output time must lie in "
+            f"[0, {t_end!r}]"
         )
     if np.any(np.diff(te) < 0):
         raise ValueError("t_eval must be sorted in increasing order")

@@ -14,7 +14,7 @@ def check_t(t, name: str = "t") -> np.ndarray:
     arr = np.asarray(t, dtype=float)
     bad = ~np.isfinite(arr) | (arr < 0.0)
     if bad.any():
-        value = arr[bad].flat[0]
+        value = float(arr[bad].flat[0])
         raise ValueError(f"{name} = {value!r}; times must be finite and >= 0")
     return arr
 
@@ -24,7 +24,7 @@ def check_x(x, name: str = "x") -> np.ndarray:
     arr = np.asarray(x, dtype=float)
     bad = ~np.isfinite(arr) | (arr > 0.0)
     if bad.any():
-        value = arr[bad].flat[0]
+        value = float(arr[bad].flat[0])
         raise ValueError(
             f"{name} = {value!r}; positions must be finite and <= 0 "
             "(the wall is at x = 0, the pile at x < 0)"
@@ -82,12 +82,12 @@ def pile_profile(
         # A pile of zero width (the very start): nothing there yet.
         return PiecewiseLinear([front], [0.0])
     prof = PiecewiseLinear.from_segments(f, b)
+    # Node values within round-off of zero are zero: r = 0 on static stretches must
+    # not come out as -1e-17 from the extrapolation inside from_segments.
     scale = float(np.max(np.abs(prof.y)))
-    if abs(prof.y[0]) <= 1e-12 * scale:
-        y = prof.y.copy()
-        y[0] = 0.0
-        prof = PiecewiseLinear(prof.x, y)
-    else:
+    y = np.where(np.abs(prof.y) <= 1e-12 * scale, 0.0, prof.y)
+    prof = PiecewiseLinear(prof.x, y)
+    if prof.y[0] != 0.0:
         prof = PiecewiseLinear(
             np.concatenate(([front], prof.x)), np.concatenate(([0.0], prof.y))
         )

@@ -17,7 +17,8 @@ t_{2m+2}^- < t - x/v_u < t_{2m+2}.
 
 The paper gives no r for this case. Here r follows from h through the invariant
 q = r + v_u h / (v + v_u), which is carried downhill at speed v with the constant sink
-v v_u theta_f / (v + v_u) wherever grains roll (see :func:`heapflow.physics.riemann_weight`):
+v v_u theta_f / (v + v_u) wherever grains roll
+(see :func:`heapflow.physics.riemann_weight`):
 
     r(x, t) = r0 + a x + v_u / (v + v_u) [h(0, t + x/v) - h(x, t)],
 
@@ -70,7 +71,7 @@ class CriticalPileSolution:
 
     @property
     def layer_width(self) -> float:
-        """Horizontal layer period L [L]: the plateaus sit at -d - (m + 1) L, Eq. (e13003)."""
+        """Horizontal layer period L [L]; plateaus at -d - (m + 1) L, Eq. (e13003)."""
         return layer_width(self.material, self.r0)
 
     @property
@@ -91,7 +92,10 @@ class CriticalPileSolution:
 
     @property
     def critical_d(self) -> float:
-        """d* = v (v + v_u) r0 / (v_u^2 theta_f) [L]: t_2^- < t_1 iff d > d* (ERRATA 12)."""
+        """d* = v (v + v_u) r0 / (v_u^2 theta_f) [L]: t_2^- < t_1 iff d > d*.
+
+        See ERRATA 12: both orders occur.
+        """
         v, vu, th, s = self._consts()
         return v * s * self.r0 / (vu**2 * th)
 
@@ -109,7 +113,7 @@ class CriticalPileSolution:
         return (m + 1.0) * self.motionless_interval + 0.5 * m * (m + 1.0) * tt
 
     def _t_odd(self, m):
-        """t_{2m-1} = V_m d / (v v_u) + m/2 (v+v_u)[(m-1)v+(m+1)v_u] r0/(v v_u^2 theta_f).
+        """t_{2m-1} = V_m d/(v v_u) + m/2 (v+v_u)[(m-1)v+(m+1)v_u] r0/(v v_u^2 th).
 
         Eq. (e13002), first line; t_{-1} = d / v.
         """
@@ -118,7 +122,7 @@ class CriticalPileSolution:
         return (m * v + (m + 1.0) * vu) * self.d / (v * vu) + self._case_i._t_odd(m)
 
     def _t_odd_minus(self, m):
-        """t_{2m+1}^- = V_m d/(v v_u) + (m+1)/2 (v+v_u)[m v+(m+2) v_u] r0/(v v_u^2 theta_f).
+        """t_{2m+1}^- = V_m d/(v v_u) + (m+1)/2 (v+v_u)[m v+(m+2)v_u] r0/(v v_u^2 th).
 
         Eq. (e13002), second line.
         """
@@ -129,7 +133,7 @@ class CriticalPileSolution:
         )
 
     def event_time(self, label: str) -> float:
-        """The instant named ``label`` in Fig. 6 [T]: "t-1", "t0", "t1-", "t1", "t2-", ...
+        """The instant named ``label`` in Fig. 6 [T]: "t-1", "t0", "t1-", "t1", ...
 
         Odd labels: "t{2m+1}-" (the front stops) and "t{2m-1}" (it restarts).
         Even labels: "t{2m}-" and "t{2m}", when uphill breaks reach the wall.
@@ -181,7 +185,7 @@ class CriticalPileSolution:
         return np.where(t < self._t_odd(0), -self.d, out)
 
     def front_speed(self, t):
-        """Front velocity dx_f/dt [L/T]: 0 while motionless, -v v_u / V_m while moving."""
+        """Front velocity dx_f/dt [L/T]: 0 when motionless, else -v v_u / V_m."""
         t = check_t(t)
         v, vu, _, _ = self._consts()
         m = self._front_index(t)
@@ -221,7 +225,7 @@ class CriticalPileSolution:
 
     # --------------------------------------------------------------- profiles
     def h(self, x, t):
-        """Static height h(x, t) [L], Eq. (e13005) with ERRATA 2; 0 ahead of the front."""
+        """Static height h(x, t) [L], Eq. (e13005), ERRATA 2; 0 ahead of the front."""
         x, t = np.broadcast_arrays(check_x(x), check_t(t))
         v, vu, th, s = self._consts()
         sx = t - x / vu
@@ -246,7 +250,10 @@ class CriticalPileSolution:
         return np.where(x >= self.front(t), out, 0.0)
 
     def wall_height(self, t):
-        """h(0, t) [L]: theta_f (d + (m+1) L) on the plateaus t_{2m+2}^- < t < t_{2m+2}."""
+        """h(0, t) [L]; theta_f (d + (m+1) L) on the plateaus t_{2m+2}^- < t < t_{2m+2}.
+
+        Read off Eq. (e13005) at x = 0.
+        """
         t = check_t(t)
         return self.h(np.zeros_like(t), t)
 
@@ -297,9 +304,9 @@ class CriticalPileSolution:
     def static_slope_segments(self, m_max: int) -> list[tuple[float, float, float]]:
         """(t_start, t_end, theta_h) of each strip of Eq. (e13005), for Fig. 7.
 
-        The moving piece m (slope (1 - v/((m+1)(v+v_u))) theta_f) lives from its birth at
-        the front, t_{2m-1}, until it leaves through the wall, t_{2m+2}^-; the critical
-        band m lives from t_{2m+1}^- to t_{2m+2}; the initial pile until t_0.
+        The moving piece m (slope (1 - v/((m+1)(v+v_u))) theta_f) lives from its
+        birth at the front, t_{2m-1}, until it leaves through the wall, t_{2m+2}^-; the
+        critical band m lives from t_{2m+1}^- to t_{2m+2}; the initial pile until t_0.
         """
         v, _, th, s = self._consts()
         out = [(0.0, float(self._t_even(0)), th)]

@@ -64,7 +64,7 @@ class EmptyConstant:
         return 0.5 * m * (m + 1.0) * time_scale(self.material, self.r0)
 
     def _t_odd(self, m):
-        """t_{2m-1} = m/2 (v+v_u)[(m-1) v + (m+1) v_u] r0 / (v v_u^2 theta_f), Eq. (e7)."""
+        """t_{2m-1} = m/2 (v+v_u)[(m-1)v + (m+1)v_u] r0/(v v_u^2 theta_f), Eq. (e7)."""
         v, vu, th, s = self._consts()
         m = np.asarray(m, dtype=float)
         return (
@@ -106,7 +106,7 @@ class EmptyConstant:
         return -0.5 * m * (m + 1.0) * s**2 / (vu * vm) * self.r0 / th - v * vu / vm * t
 
     def front_speed(self, t):
-        """Front velocity dx_f/dt [L/T], -v v_u / V_m on t_{2m-1} < t < t_{2m+1}, Eq. (e6).
+        """Front velocity dx_f/dt [L/T]: -v v_u / V_m on t_{2m-1} < t < t_{2m+1}, (e6).
 
         Negative: the front moves downhill (to the left).
         """
@@ -193,18 +193,18 @@ class EmptyConstant:
         return self.profiles(t)[1].pieces()
 
     def total_slopes(self, t) -> list[tuple[float, float, float]]:
-        """Straight pieces of h + r at time ``t``: (x_left, x_right, slope), Eq. (e131)."""
+        """Straight pieces of h + r at ``t``: (x_left, x_right, slope), Eq. (e131)."""
         r, h = self.profiles(t)
         return (h + r).pieces()
 
     # ------------------------------------------------------- slope formulas
     def static_slope(self, m):
-        """theta_h on t_{2m-3} < t < t_{2m}: (1 - v / (m (v + v_u))) theta_f, Eq. (e12)."""
+        """theta_h on t_{2m-3} < t < t_{2m}: (1 - v/(m (v+v_u))) theta_f, Eq. (e12)."""
         v, _, th, s = self._consts()
         return (1.0 - v / (np.asarray(m, dtype=float) * s)) * th
 
     def total_slope_wall(self, m):
-        """theta_{h+r} on t_{2m-2} < t < t_{2m} (near the wall), Eq. (e131) first line."""
+        """theta_{h+r} on t_{2m-2} < t < t_{2m} (near the wall), Eq. (e131), line 1."""
         v, vu, th, s = self._consts()
         return (1.0 + (vu - v) / (np.asarray(m, dtype=float) * s)) * th
 
@@ -293,7 +293,7 @@ class EmptyConstant:
             return (1.0 - v / vu * np.sqrt(self.r0 / (2.0 * v * th * t))) * th
 
     def asymptotic_total_slope(self, t):
-        """theta_{h+r} ~ (1 + (v_u - v)/v_u sqrt(r0/(2 v theta_f t))) theta_f, Eq. (e132).
+        """theta_{h+r} ~ (1 + (v_u-v)/v_u sqrt(r0/(2 v theta_f t))) theta_f, Eq. (e132).
 
         It approaches theta_f from above only for v_u > v (ERRATA 13).
         """

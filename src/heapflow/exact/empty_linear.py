@@ -20,7 +20,7 @@ __all__ = ["EmptyLinear", "empty_linear"]
 
 
 def linear_front_speed(material: Material, v0: float) -> float:
-    """Front speed v_d for r0 = v0 t [L/T], the positive root of the quadratic of Eq. (i2).
+    """Front speed v_d for r0 = v0 t [L/T]: the positive root behind Eq. (i2).
 
     (1 + theta_f v_u / v0) v_d^2 + (v_u - v) v_d - v v_u = 0. Eq. (i2) as printed picks
     the wrong root for v_u < v and is 0 * inf at v_u = v (ERRATA 6); this form is valid
@@ -44,12 +44,12 @@ class EmptyLinear:
 
     @property
     def front_speed(self) -> float:
-        """Front speed v_d [L/T] (> 0; the front is at x = -v_d t), Eq. (i2), ERRATA 6."""
+        """Front speed v_d > 0 [L/T]; the front is at x = -v_d t. Eq. (i2), ERRATA 6."""
         return linear_front_speed(self.material, self.v0)
 
     @property
     def critical_rate(self) -> float:
-        """v0* = v v_u theta_f / (v + 2 v_u) [L/T], Eq. (i5): equal rolling and static."""
+        """v0* = v v_u theta_f / (v + 2 v_u) [L/T], Eq. (i5): as much rolls as rests."""
         m = self.material
         return m.v * m.v_u * m.theta_f / (m.v + 2.0 * m.v_u)
 

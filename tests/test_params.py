@@ -1,0 +1,129 @@
+"""Parameters validate themselves and name the field, the value and the rule."""
+
+import math
+
+import numpy as np
+import pytest
+
+from heapflow import (
+    ConstantInflow,
+    CriticalPile,
+    EmptyBed,
+    LinearInflow,
+    Material,
+    TableInflow,
+    TablePile,
+)
+from heapflow.params import Problem
+
+
+@pytest.mark.parametrize(
+    ("factory", "field", "value"),
+    [
+        (lambda v: Material(v=v), "v", -1.0),
+        (lambda v: Material(v=v), "v", 0.0),
+        (lambda v: Material(v_u=v), "v_u", -0.5),
+        (lambda v: Material(theta_f=v), "theta_f", 0.0),
+        (lambda v: Material(v=v), "v", math.nan),
+        (lambda v: Material(v_u=v), "v_u", math.inf),
+        (lambda v: ConstantInflow(r0=v), "r0", -0.1),
+        (lambda v: ConstantInflow(r0=v), "r0", math.nan),
+        (lambda v: LinearInflow(v0=v), "v0", 0.0),
+        (lambda v: CriticalPile(d=v), "d", -1.0),
+    ],
+)
+def test_scalar_fields_are_validated(factory, field, value):
+    with pytest.raises(ValueError, match=rf"\.{field} = ") as info:
+        factory(value)
+    assert repr(float(value)) in str(info.value) or "nan" in str(info.value)
+
+
+def test_strings_are_not_numbers():
+    with pytest.raises(ValueError, match=r"Material\.v = 'fast' is not a number"):
+        Material(v="fast")
+
+
+def test_positional_arguments_are_refused():
+    with pytest.raises(TypeError):
+        Material(1.0, 2.0, 0.5)
+
+
+def test_frozen():
+    m = Material()
+    with pytest.raises(AttributeError):
+        m.v = 2.0
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        (
+            {"x": (-1.0, -2.0), "h": (0.0, 1.0)},
+            r"TablePile\.x must be strictly increasing",
+        ),
+        ({"x": (-1.0, 0.5), "h": (0.0, 1.0)}, r"TablePile\.x\[1\] = 0\.5.*x <= 0"),
+        ({"x": (-1.0, 0.0), "h": (0.0, -1.0)}, r"TablePile\.h\[1\] = -1\.0"),
+        ({"x": (-1.0, 0.0), "h": (0.0,)}, r"equal length"),
+        ({"x": (-1.0, math.nan), "h": (0.0, 1.0)}, r"TablePile\.x\[1\] = nan"),
+        ({"x": (), "h": ()}, r"TablePile\.x is empty"),
+    ],
+)
+def test_table_pile_is_validated(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        TablePile(**kwargs)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"t": (1.0, 0.0), "r0": (0.1, 0.1)}, r"TableInflow\.t must be strictly"),
+        ({"t": (-1.0, 0.0), "r0": (0.1, 0.1)}, r"TableInflow\.t\[0\] = -1\.0"),
+        ({"t": (0.0, 1.0), "r0": (0.1, -0.1)}, r"TableInflow\.r0\[1\] = -0\.1"),
+        ({"t": (0.0, 1.0), "r0": (0.1,)}, r"equal length"),
+        ({"t": (0.0, 1.0), "r0": (0.1, math.inf)}, r"TableInflow\.r0\[1\] = inf"),
+    ],
+)
+def test_table_inflow_is_validated(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        TableInflow(**kwargs)
+
+
+def test_problem_rejects_wrong_types():
+    with pytest.raises(ValueError, match=r"Problem\.inflow"):
+        Problem(inflow=Material())
+    with pytest.raises(ValueError, match=r"Problem\.initial"):
+        Problem(initial=ConstantInflow())
+    with pytest.raises(ValueError, match=r"Problem\.material"):
+        Problem(material=0.5)
+
+
+def test_table_inflow_cumulative_is_exact():
+    inflow = TableInflow(t=(0.0, 1.0, 2.0, 4.0), r0=(0.0, 0.2, 0.2, 0.0))
+    t = np.linspace(0.0, 6.0, 601)
+    fine = np.linspace(0.0, 6.0, 600001)
+    numeric = np.interp(
+        t,
+        fine,
+        np.concatenate(
+            (
+                [0.0],
+                np.cumsum(
+                    0.5
+                    * np.diff(fine)
+                    * (inflow.thickness(fine[1:]) + inflow.thickness(fine[:-1]))
+                ),
+            )
+        ),
+    )
+    np.testing.assert_allclose(inflow.cumulative(t), numeric, atol=1e-9)
+    # Trapezoids by hand: 0.1 + 0.2 + 0.2 = 0.5 over [0, 4], nothing after.
+    assert inflow.cumulative(4.0) == pytest.approx(0.5 * 0.2 + 0.2 + 0.5 * 2 * 0.2)
+
+
+def test_masses_of_piles():
+    assert EmptyBed().mass(0.5) == 0.0
+    assert CriticalPile(d=2.0).mass(0.5) == pytest.approx(0.5 * 0.5 * 4.0)
+    pile = TablePile(x=(-2.0, -1.0), h=(0.0, 1.0))
+    # A ramp to x = -1, then flat to the wall.
+    assert pile.mass(0.5) == pytest.approx(0.5 + 1.0)
+    assert Problem(initial=CriticalPile(d=2.0)).initial_mass() == pytest.approx(1.0)

@@ -1,0 +1,69 @@
+"""PiecewiseLinear: evaluation, jumps, pieces, exact integrals, shifts and sums."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from heapflow import PiecewiseLinear
+
+
+def test_evaluation_and_constant_extension():
+    p = PiecewiseLinear([-2.0, -1.0, 0.0], [0.0, 1.0, 3.0])
+    np.testing.assert_allclose(
+        p([-3.0, -2.0, -1.5, -0.5, 0.0, 1.0]), [0, 0, 0.5, 2, 3, 3]
+    )
+    np.testing.assert_allclose(p.slope([-1.5, -0.5, 0.5]), [1.0, 2.0, 0.0])
+
+
+def test_jump_is_right_continuous_and_integrates():
+    p = PiecewiseLinear([-1.0, -1.0, 0.0], [0.0, 2.0, 1.0])
+    assert p(-1.0) == 2.0
+    assert p.left_limit(-1.0) == 0.0
+    assert p.integral() == pytest.approx(1.5)
+    assert p.integral(-2.0, -0.5) == pytest.approx(0.5 * (2.0 + 1.5) * 0.5)
+    assert p.pieces() == [(-1.0, 0.0, -1.0)]
+
+
+def test_pieces_merge_collinear_segments():
+    p = PiecewiseLinear([-2.0, -1.0, 0.0, 1.0], [0.0, 1.0, 2.0, 2.0])
+    assert p.pieces() == [(-2.0, 0.0, 1.0), (0.0, 1.0, 0.0)]
+
+
+def test_invalid_nodes():
+    with pytest.raises(ValueError, match="non-decreasing"):
+        PiecewiseLinear([0.0, -1.0], [0.0, 1.0])
+    with pytest.raises(ValueError, match="at most twice"):
+        PiecewiseLinear([0.0, 0.0, 0.0], [0.0, 1.0, 2.0])
+    with pytest.raises(ValueError, match="x has 2 nodes but y has 1"):
+        PiecewiseLinear([0.0, 1.0], [0.0])
+
+
+def test_from_segments_finds_jumps_exactly():
+    def f(x):
+        return np.where(x < -0.3, 0.0, 1.0 + 2.0 * x)
+
+    p = PiecewiseLinear.from_segments(f, [-1.0, -0.3, 0.0])
+    assert p.left_limit(-0.3) == pytest.approx(0.0, abs=1e-15)
+    assert p(-0.3) == pytest.approx(0.4, rel=1e-14)
+
+
+nodes = st.lists(st.integers(-1000, 0), min_size=2, max_size=8, unique=True)
+values = st.lists(st.floats(0, 5, allow_nan=False), min_size=8, max_size=8)
+
+
+@settings(max_examples=60, deadline=None)
+@given(nodes, values, st.floats(-3, 3))
+def test_integral_shift_and_sum_agree_with_sampling(ix, ys, dx):
+    xs = np.sort(np.asarray(ix, dtype=float)) / 100.0
+    p = PiecewiseLinear(xs, ys[: xs.size])
+    # Trapezoids on a grid that contains every node are exact for a linear spline.
+    fine = np.union1d(np.linspace(xs[0], xs[-1], 2001), xs)
+    assert p.integral() == pytest.approx(
+        np.trapezoid(p(fine), fine), rel=1e-12, abs=1e-12
+    )
+    q = p.shift(dx)
+    np.testing.assert_allclose(q(fine + dx), p(fine), atol=1e-12)
+    s = p + q
+    grid = np.linspace(xs[0] - 1, xs[-1] + 4, 501)
+    np.testing.assert_allclose(s(grid), p(grid) + q(grid), atol=1e-12)

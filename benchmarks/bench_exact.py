@@ -31,8 +31,10 @@ def main() -> None:
         "empty_linear (i')": exact.empty_linear(material, 0.05),
         "critical_pile (ii)": exact.critical_pile(material, 0.1, 1.0),
     }
-    print(f"machine: {platform.processor() or platform.machine()}, "
-          f"python {platform.python_version()}, numpy {np.__version__}")
+    print(
+        f"machine: {platform.processor() or platform.machine()}, "
+        f"python {platform.python_version()}, numpy {np.__version__}"
+    )
     print("| case | r at 1e6 (x,t) [s] | h at 1e6 (x,t) [s] | front at 1e6 t [s] |")
     print("|---|---|---|---|")
     for name, sol in cases.items():

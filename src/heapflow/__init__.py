@@ -14,12 +14,16 @@ from .params import (
     EmptyBed,
     LinearInflow,
     Material,
+    Problem,
     TableInflow,
     TablePile,
 )
 from .profiles import PiecewiseLinear
+from .solution import Solution
+from .solve import METHODS, solve
 
 __all__ = [
+    "METHODS",
     "ConstantInflow",
     "CriticalPile",
     "EmptyBed",
@@ -29,8 +33,11 @@ __all__ = [
     "LinearInflow",
     "Material",
     "PiecewiseLinear",
+    "Problem",
+    "Solution",
     "TableInflow",
     "TablePile",
     "__version__",
     "exact",
+    "solve",
 ]

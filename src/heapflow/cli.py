@@ -193,6 +193,98 @@ def _run_exact(args) -> int:
     return 0
 
 
+# ------------------------------------------------------------------------ paper
+
+
+def _add_paper(sub) -> None:
+    p = sub.add_parser(
+        "paper",
+        help="write the paper's seven figures, two movies and report.html",
+        description=(
+            "Reproduce Figs. 1-7 of Dorogovtsev & Mendes (2000) from the closed forms, "
+            "with movies of r and h for cases (i) and (ii) and report.html with the "
+            "headline numbers from the closed forms and the solvers."
+        ),
+    )
+    p.add_argument("--out", default="heapflow-paper", help="output directory")
+    p.add_argument(
+        "--format",
+        default="png",
+        help="comma-separated figure formats: png, pdf, svg (default png)",
+    )
+    p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    p.set_defaults(func=_run_paper)
+
+
+def _run_paper(args) -> int:
+    from .figures.bundle import write_paper
+
+    out = write_paper(args.out, args.format.split(","), progress=not args.no_progress)
+    print(f"heapflow paper: wrote figures, movies and report.html to {out}/")
+    return 0
+
+
+# ----------------------------------------------------------------------- config
+
+
+def _add_config(sub) -> None:
+    p = sub.add_parser(
+        "config",
+        help="print a complete, commented default config file",
+        description="Print the default TOML config of one of the paper's cases.",
+    )
+    p.add_argument("--case", choices=("empty", "linear", "critical"), default="empty")
+    p.set_defaults(func=_run_config)
+
+
+def _run_config(args) -> int:
+    from .config import default_config_text
+
+    print(default_config_text(args.case), end="")
+    return 0
+
+
+# -------------------------------------------------------------------------- run
+
+
+def _add_run(sub) -> None:
+    p = sub.add_parser(
+        "run",
+        help="solve a scenario from a TOML config and write its files",
+        description=(
+            "Solve CONFIG.toml and write solution.nc, config.toml and the standard "
+            "figures (profiles, (t, x) diagram, slopes, mass balance) into --out."
+        ),
+    )
+    p.add_argument("config", metavar="CONFIG.toml")
+    p.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="SECTION.KEY=VALUE",
+        help="override one config value (TOML syntax); may be repeated",
+    )
+    p.add_argument("--method", choices=("exact", "grid"), help="override [solver]")
+    p.add_argument("--out", help="output directory (default: <config stem>-run)")
+    p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    p.set_defaults(func=_run_run)
+
+
+def _run_run(args) -> int:
+    from .runner import run
+
+    out = run(
+        args.config,
+        args.overrides,
+        method=args.method,
+        out=args.out,
+        progress=not args.no_progress,
+    )
+    print(f"heapflow run: wrote {out}/")
+    return 0
+
+
 # ------------------------------------------------------------------------- main
 
 
@@ -208,6 +300,9 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     # One registration line per command; each _add_* lives with its own command.
     _add_exact(sub)
+    _add_paper(sub)
+    _add_config(sub)
+    _add_run(sub)
     return parser
 
 

@@ -19,6 +19,7 @@ class EventKind(enum.Enum):
 
     BREAK_REACHES_WALL = "break reaches the wall"
     BREAK_REACHES_FRONT = "downhill break reaches the front"
+    BREAK_REACHES_EDGE = "downhill break reaches the rolling edge above the foot"
     JUMP_VANISHES = "jump at the front vanishes"
     FRONT_STOPS = "front stops"
     FRONT_RESTARTS = "front restarts"

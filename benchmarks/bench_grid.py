@@ -1,0 +1,195 @@
+"""Benchmarks of the grid solver: kernel throughput, work-precision, cold start.
+
+Run from the repository root::
+
+    python benchmarks/bench_grid.py            # everything (a few minutes)
+    python benchmarks/bench_grid.py --quick    # smaller sizes
+
+It prints Markdown tables, pasted into the "Grid solver" section of
+benchmarks/RESULTS.md. Single-threaded throughout (numba kernels are serial).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+from numba import njit
+
+import heapflow as hf
+from heapflow import exact
+from heapflow.grid import _kernels as K
+from heapflow.grid import _reference as R
+
+
+@njit(cache=True)
+def _triad(a, b, c, s):
+    for i in range(a.shape[0]):
+        a[i] = b[i] + s * c[i]
+
+
+def _best(fn, repeat):
+    best = np.inf
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def bandwidth(n: int) -> float:
+    """STREAM triad a = b + s c in bytes/s (24 bytes per element, no write-allocate)."""
+    a, b, c = np.zeros(n), np.ones(n), np.ones(n)
+    _triad(a, b, c, 3.0)
+    dt = _best(lambda: _triad(a, b, c, 3.0), 5)
+    return 24.0 * n / dt
+
+
+def _state(n, rng):
+    r = rng.uniform(0, 0.1, n) * (rng.uniform(size=n) > 0.2)
+    h = np.cumsum(rng.uniform(0, 0.01, n))
+    return r, h
+
+
+def throughput(n: int, steps: int, order: int, backend, rng) -> float:
+    """Cell updates per second of ``advance`` (one step = one update of each cell)."""
+    r, h = _state(n, rng)
+    work = [np.empty(n) for _ in range(4)]
+    r_in = np.full(steps, 0.1)
+    backend.advance(r.copy(), h.copy(), r_in[:1], 0.3, 0.45, 0.005, order, *work)
+    dt = _best(lambda: backend.advance(r, h, r_in, 0.3, 0.45, 0.005, order, *work), 3)
+    return n * steps / dt
+
+
+def kernel_table(quick: bool) -> str:
+    rng = np.random.default_rng(1)
+    rows = [
+        "| cells | scheme | numba [cell-updates/s] | NumPy twin | ratio | "
+        "bandwidth bound | numba / bound |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    big = 10**6 if quick else 10**7
+    bw_small = bandwidth(10**4)
+    bw_big = bandwidth(big)
+    for n, bw in ((10**4, bw_small), (big, bw_big)):
+        steps_nb = max(2, int(2e8 // n)) if not quick else max(2, int(2e7 // n))
+        steps_np = max(1, int(2e6 // n)) if n < 10**6 else 1
+        for order, name in ((1, "upwind"), (2, "muscl")):
+            nb = throughput(n, steps_nb, order, K, rng)
+            npy = throughput(n, steps_np, order, R, rng)
+            # Per cell update: an upwind stage reads r, h and writes the other pair
+            # (32 B, ping-pong); muscl runs two stages (64 B) and the average (48 B).
+            bytes_per = 32.0 if order == 1 else 112.0
+            bound = bw / bytes_per
+            rows.append(
+                f"| {n:.0e} | {name} | {nb:.2e} | {npy:.2e} | {nb / npy:.0f} | "
+                f"{bound:.2e} | {nb / bound:.2f} |"
+            )
+    head = (
+        f"STREAM-like triad bandwidth (numba loop, same run): "
+        f"{bw_small / 1e9:.1f} GB/s at 1e4 elements (cache), "
+        f"{bw_big / 1e9:.1f} GB/s at {big:.0e} (memory).\n\n"
+    )
+    return head + "\n".join(rows)
+
+
+def work_precision(quick: bool) -> str:
+    mat = hf.Material()
+    ex = exact.empty_constant(mat, 0.1)
+    t = float(ex.event_time(20))
+    p = hf.Problem(material=mat, inflow=hf.ConstantInflow(r0=0.1))
+    hf.solve(p, 0.1, dx=0.01, scheme="upwind")  # JIT warm-up
+    hf.solve(p, 0.1, dx=0.01, scheme="muscl")
+    ns = (10, 20, 40, 80) if quick else (10, 20, 40, 80, 160)
+    rows = [
+        "| scheme | dx = L/n | cells | steps | CPU [s] | L1(h) | L1(r) | |front err| |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for scheme in ("upwind", "muscl"):
+        for n in ns:
+            sol = hf.solve(
+                p, t, t_eval=[t], dx=ex.layer_width / n, scheme=scheme, n_record=3
+            )
+            x = sol.x
+            dx = x[1] - x[0]
+            eh = np.abs(sol.h[-1] - ex.h(x, t)).sum() * dx
+            er = np.abs(sol.r[-1] - ex.r(x, t)).sum() * dx
+            ef = abs(sol.front[-1] - float(ex.front(t)))
+            rows.append(
+                f"| {scheme} | {n} | {sol.stats['cells']} | {sol.stats['steps']} | "
+                f"{sol.stats['cpu_time']:.3f} | {eh:.2e} | {er:.2e} | {ef:.2e} |"
+            )
+    return (
+        f"Case (i), v = 1, v_u = 1/0.3, theta_f = 0.5, r0 = 0.1, t = t_20 = {t:.3f}\n\n"
+        + "\n".join(rows)
+    )
+
+
+def cold_start() -> str:
+    code = (
+        "import time; t0 = time.perf_counter(); import heapflow as hf; "
+        "s = hf.solve(hf.Problem(), 2.0); print(time.perf_counter() - t0)"
+    )
+    env = dict(os.environ)
+    with tempfile.TemporaryDirectory() as cache:
+        env["NUMBA_CACHE_DIR"] = cache
+        cold = float(
+            subprocess.run(
+                [sys.executable, "-c", code],
+                env=env,
+                capture_output=True,
+                text=True,
+                check=True,
+            ).stdout
+        )
+        warm = float(
+            subprocess.run(
+                [sys.executable, "-c", code],
+                env=env,
+                capture_output=True,
+                text=True,
+                check=True,
+            ).stdout
+        )
+    return (
+        f"First `hf.solve(hf.Problem(), 2.0)` in a fresh process, import included: "
+        f"{cold:.2f} s with an empty numba cache (JIT compile), {warm:.2f} s with "
+        f"the cache filled by the previous run."
+    )
+
+
+def machine() -> str:
+    try:
+        out = subprocess.run(["lscpu"], capture_output=True, text=True).stdout
+        model = next(
+            line.split(":", 1)[1].strip()
+            for line in out.splitlines()
+            if line.startswith("Model name")
+        )
+    except (OSError, StopIteration):
+        model = platform.processor()
+    return f"{model}, {os.cpu_count()} cores, Python {platform.python_version()}"
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--quick", action="store_true")
+    args = ap.parse_args(argv)
+    print(f"Machine: {machine()}\n")
+    print("### Kernel throughput\n")
+    print(kernel_table(args.quick), "\n")
+    print("### Work-precision\n")
+    print(work_precision(args.quick), "\n")
+    print("### Cold start\n")
+    print(cold_start())
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,525 @@
+"""Run configuration: TOML <-> dataclasses, ``--set`` overrides, commented defaults.
+
+A config file has one table per dataclass::
+
+    [material]   v, v_u, theta_f                        -> Material
+    [inflow]     kind = "constant" | "linear" | "table"  -> ConstantInflow(r0),
+                                                            LinearInflow(v0),
+                                                            TableInflow(t, r0)
+    [initial]    kind = "empty" | "critical" | "table"   -> EmptyBed(), CriticalPile(d),
+                                                            TablePile(x, h)
+    [solver]     method = "grid" | "exact", dx, cfl, scheme  -> SolverSpec (optional)
+    [output]     t_end, times, n_eval                    -> OutputSpec
+
+Unknown keys, wrong types, missing tables and invalid values all raise
+:class:`ConfigError` (a ValueError) with one line naming the key. The physical
+defaults live in :mod:`heapflow.params`; the solver and output defaults here.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import math
+import re
+import tomllib
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from .params import (
+    ConstantInflow,
+    CriticalPile,
+    EmptyBed,
+    Inflow,
+    InitialPile,
+    LinearInflow,
+    Material,
+    Problem,
+    TableInflow,
+    TablePile,
+)
+
+__all__ = [
+    "CASES",
+    "Config",
+    "ConfigError",
+    "OutputSpec",
+    "SolverSpec",
+    "apply_overrides",
+    "default_config",
+    "default_config_text",
+    "from_dict",
+    "load_config",
+    "loads_config",
+    "parse_override",
+    "to_dict",
+    "to_toml",
+]
+
+CASES = ("empty", "linear", "critical")
+METHODS = ("grid", "exact")
+SCHEMES = ("muscl", "upwind")
+
+
+class ConfigError(ValueError):
+    """A bad configuration: the message is one line that names the key."""
+
+
+# ------------------------------------------------------------------- solver, output
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class SolverSpec:
+    """How to solve.
+
+    Parameters
+    ----------
+    method : {"grid", "exact"}
+        Finite volumes, or the exact event-driven solver.
+    dx : float or None
+        Cell width of the grid method [L], > 0; None: the solver's default (the
+        layer width over 40).
+    cfl : float or None
+        Courant number max(v, v_u) dt / dx of the grid method [-], in (0, 1]
+        ((0, 0.5] for "muscl"); None: the solver's default.
+    scheme : {"muscl", "upwind"}
+        Reconstruction of the grid method.
+    """
+
+    method: str = "grid"
+    dx: float | None = None
+    cfl: float | None = None
+    scheme: str = "muscl"
+
+    def __post_init__(self) -> None:
+        if self.method not in METHODS:
+            raise ValueError(
+                f"SolverSpec.method = {self.method!r}; allowed: "
+                + ", ".join(map(repr, METHODS))
+            )
+        if self.dx is not None and not (
+            _is_num(self.dx) and self.dx > 0 and math.isfinite(self.dx)
+        ):
+            raise ValueError(f"SolverSpec.dx = {self.dx!r}; it must be > 0")
+        if self.scheme not in SCHEMES:
+            raise ValueError(
+                f"SolverSpec.scheme = {self.scheme!r}; allowed: "
+                + ", ".join(map(repr, SCHEMES))
+            )
+        top = 0.5 if self.scheme == "muscl" else 1.0
+        if self.cfl is not None and not (_is_num(self.cfl) and 0 < self.cfl <= top):
+            raise ValueError(
+                f"SolverSpec.cfl = {self.cfl!r}; it must be in (0, {top}] for "
+                f"scheme = {self.scheme!r}"
+            )
+
+    def options(self) -> dict[str, Any]:
+        """Keyword options for :func:`heapflow.solve` (none for the exact method)."""
+        if self.method == "exact":
+            return {}
+        out: dict[str, Any] = {"scheme": self.scheme}
+        if self.dx is not None:
+            out["dx"] = self.dx
+        if self.cfl is not None:
+            out["cfl"] = self.cfl
+        return out
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class OutputSpec:
+    """What to keep.
+
+    Parameters
+    ----------
+    t_end : float
+        Final time [T], > 0.
+    times : sequence of float
+        Instants of the profile figure [T], sorted, in [0, t_end]; empty: five evenly
+        spaced instants.
+    n_eval : int
+        Number of evenly spaced output times stored in the solution (>= 2); the
+        ``times`` are added to them.
+    """
+
+    t_end: float = 2.0
+    times: tuple[float, ...] = ()
+    n_eval: int = 201
+
+    def __post_init__(self) -> None:
+        if not (_is_num(self.t_end) and math.isfinite(self.t_end) and self.t_end > 0):
+            raise ValueError(f"OutputSpec.t_end = {self.t_end!r}; it must be > 0")
+        times = tuple(float(t) for t in self.times)
+        for i, t in enumerate(times):
+            if not (math.isfinite(t) and 0.0 <= t <= self.t_end):
+                raise ValueError(
+                    f"OutputSpec.times[{i}] = {t!r}; it must lie in [0, t_end = "
+                    f"{self.t_end!r}]"
+                )
+        if any(b < a for a, b in itertools.pairwise(times)):
+            raise ValueError("OutputSpec.times must be sorted in increasing order")
+        object.__setattr__(self, "times", times)
+        if isinstance(self.n_eval, bool) or not isinstance(self.n_eval, int):
+            raise ValueError(f"OutputSpec.n_eval = {self.n_eval!r}; an integer >= 2")
+        if self.n_eval < 2:
+            raise ValueError(f"OutputSpec.n_eval = {self.n_eval!r}; it must be >= 2")
+
+    def profile_times(self) -> tuple[float, ...]:
+        """The instants of the profile figure [T]."""
+        if self.times:
+            return self.times
+        return tuple(self.t_end * k / 4.0 for k in range(5))
+
+    def t_eval(self):
+        """Sorted output times for :func:`heapflow.solve` [T]."""
+        import numpy as np
+
+        grid = np.linspace(0.0, self.t_end, self.n_eval)
+        return np.unique(np.concatenate((grid, np.asarray(self.times, dtype=float))))
+
+
+def _is_num(x) -> bool:
+    return isinstance(x, int | float) and not isinstance(x, bool)
+
+
+# ------------------------------------------------------------------------- config
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Config:
+    """A complete, validated run configuration."""
+
+    material: Material = field(default_factory=Material)
+    inflow: Inflow = field(default_factory=ConstantInflow)
+    initial: InitialPile = field(default_factory=EmptyBed)
+    solver: SolverSpec = field(default_factory=SolverSpec)
+    output: OutputSpec = field(default_factory=OutputSpec)
+
+    @property
+    def problem(self) -> Problem:
+        return Problem(material=self.material, inflow=self.inflow, initial=self.initial)
+
+
+# The tables, their kinds and their fields: (name, type) where type is "float",
+# "floats" (a list of numbers), "str", "int" or "float?" (a number, or absent).
+_INFLOW_KINDS: dict[str, tuple[type, dict[str, str]]] = {
+    "constant": (ConstantInflow, {"r0": "float"}),
+    "linear": (LinearInflow, {"v0": "float"}),
+    "table": (TableInflow, {"t": "floats", "r0": "floats"}),
+}
+_INITIAL_KINDS: dict[str, tuple[type, dict[str, str]]] = {
+    "empty": (EmptyBed, {}),
+    "critical": (CriticalPile, {"d": "float"}),
+    "table": (TablePile, {"x": "floats", "h": "floats"}),
+}
+_PLAIN: dict[str, tuple[type, dict[str, str]]] = {
+    "material": (Material, {"v": "float", "v_u": "float", "theta_f": "float"}),
+    "solver": (
+        SolverSpec,
+        {
+            "method": "str",
+            "dx": "float",
+            "cfl": "float",
+            "scheme": "str",
+            "x_min": "float?",
+        },
+    ),
+    "output": (OutputSpec, {"t_end": "float", "times": "floats", "n_eval": "int"}),
+}
+TABLES = ("material", "inflow", "initial", "solver", "output")
+_REQUIRED = ("material", "inflow", "initial", "output")
+
+
+def _check_type(where: str, key: str, value: Any, kind: str) -> Any:
+    """Convert ``value`` to ``kind`` or raise a ConfigError naming ``where.key``."""
+    name = f"[{where}] {key}"
+    if kind in ("float", "float?"):
+        if not _is_num(value):
+            raise ConfigError(f"{name} = {value!r} must be a number")
+        return float(value)
+    if kind == "int":
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f"{name} = {value!r} must be an integer")
+        return value
+    if kind == "str":
+        if not isinstance(value, str):
+            raise ConfigError(f"{name} = {value!r} must be a string")
+        return value
+    if kind == "floats":
+        if not isinstance(value, list) or not all(_is_num(v) for v in value):
+            raise ConfigError(f"{name} = {value!r} must be a list of numbers")
+        return tuple(float(v) for v in value)
+    raise AssertionError(kind)  # pragma: no cover - internal table
+
+
+def _build(where: str, cls: type, fields: Mapping[str, str], table: Mapping) -> Any:
+    unknown = [k for k in table if k not in fields]
+    if unknown:
+        valid = ", ".join(fields) or "(none)"
+        raise ConfigError(f"[{where}] unknown key {unknown[0]!r}; valid keys: {valid}")
+    kwargs = {k: _check_type(where, k, v, fields[k]) for k, v in table.items()}
+    try:
+        return cls(**kwargs)
+    except ValueError as exc:
+        raise ConfigError(f"[{where}] {exc}") from None
+
+
+def _kinded(where: str, kinds, table: Mapping) -> Any:
+    if "kind" not in table:
+        raise ConfigError(
+            f"[{where}] is missing the key 'kind'; allowed: "
+            + ", ".join(map(repr, kinds))
+        )
+    kind = table["kind"]
+    if kind not in kinds:
+        raise ConfigError(
+            f"[{where}] kind = {kind!r}; allowed: " + ", ".join(map(repr, kinds))
+        )
+    cls, fields = kinds[kind]
+    rest = {k: v for k, v in table.items() if k != "kind"}
+    unknown = [k for k in rest if k not in fields]
+    if unknown:
+        valid = ", ".join(["kind", *fields])
+        raise ConfigError(
+            f"[{where}] unknown key {unknown[0]!r} for kind = {kind!r}; valid keys: "
+            f"{valid}"
+        )
+    return _build(f"{where}", cls, fields, rest)
+
+
+def from_dict(data: Mapping[str, Any]) -> Config:
+    """Validate a parsed TOML document and build the :class:`Config`.
+
+    Raises
+    ------
+    ConfigError
+        One line naming the table and key at fault.
+    """
+    if not isinstance(data, Mapping):
+        raise ConfigError("the config must be a TOML document of tables")
+    unknown = [k for k in data if k not in TABLES]
+    if unknown:
+        raise ConfigError(
+            f"unknown table [{unknown[0]}]; valid tables: " + ", ".join(TABLES)
+        )
+    for name in _REQUIRED:
+        if name not in data:
+            raise ConfigError(f"missing table [{name}]")
+    for name, value in data.items():
+        if not isinstance(value, Mapping):
+            raise ConfigError(f"[{name}] must be a table, got {value!r}")
+    parts = {
+        "material": _build("material", *_PLAIN["material"], data["material"]),
+        "inflow": _kinded("inflow", _INFLOW_KINDS, data["inflow"]),
+        "initial": _kinded("initial", _INITIAL_KINDS, data["initial"]),
+        "solver": _build("solver", *_PLAIN["solver"], data.get("solver", {})),
+        "output": _build("output", *_PLAIN["output"], data["output"]),
+    }
+    return Config(**parts)
+
+
+def to_dict(config: Config) -> dict[str, dict[str, Any]]:
+    """The plain-data form of ``config``, the inverse of :func:`from_dict`."""
+    out: dict[str, dict[str, Any]] = {}
+    for name in TABLES:
+        obj = getattr(config, name)
+        table: dict[str, Any] = {}
+        if name == "inflow":
+            table["kind"] = _kind_of(obj, _INFLOW_KINDS)
+        elif name == "initial":
+            table["kind"] = _kind_of(obj, _INITIAL_KINDS)
+        for f in dataclasses.fields(obj):
+            value = getattr(obj, f.name)
+            # None means "the solver's default": TOML has no null, so omit the key.
+            if value is None:
+                continue
+            table[f.name] = list(value) if isinstance(value, tuple) else value
+        out[name] = table
+    return out
+
+
+def _kind_of(obj, kinds) -> str:
+    for kind, (cls, _) in kinds.items():
+        if type(obj) is cls:
+            return kind
+    raise ConfigError(f"{obj!r} has no config kind")  # pragma: no cover
+
+
+# ----------------------------------------------------------------------- overrides
+
+_KEY = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)\.([A-Za-z_][A-Za-z0-9_]*)$")
+_BARE = re.compile(r"^[A-Za-z_][A-Za-z0-9_-]*$")
+
+
+def parse_override(text: str) -> tuple[str, str, Any]:
+    """Parse ``section.key=value``; the value is TOML (a bare word is a string).
+
+    Raises
+    ------
+    ConfigError
+        If the text is not of that form or the value is not valid TOML.
+    """
+    if "=" not in text:
+        raise ConfigError(f"--set {text!r}: expected section.key=value")
+    lhs, rhs = text.split("=", 1)
+    match = _KEY.match(lhs.strip())
+    if match is None:
+        raise ConfigError(
+            f"--set {text!r}: the left side must be section.key, e.g. material.v"
+        )
+    rhs = rhs.strip()
+    if not rhs:
+        raise ConfigError(f"--set {text!r}: the value is empty")
+    try:
+        value = tomllib.loads(f"value = {rhs}")["value"]
+    except tomllib.TOMLDecodeError:
+        # true/false/numbers/lists/quoted strings are TOML; a bare word is a string.
+        if _BARE.match(rhs) and rhs not in ("true", "false", "inf", "nan"):
+            value = rhs
+        else:
+            raise ConfigError(
+                f"--set {text!r}: the value {rhs!r} is not valid TOML"
+            ) from None
+    return match.group(1), match.group(2), value
+
+
+def apply_overrides(data: Mapping[str, Any], overrides: Sequence[str]) -> dict:
+    """A copy of the parsed document with each ``section.key=value`` applied."""
+    out = {k: dict(v) if isinstance(v, Mapping) else v for k, v in data.items()}
+    for text in overrides:
+        section, key, value = parse_override(text)
+        if section not in TABLES:
+            raise ConfigError(
+                f"--set {text!r}: unknown table [{section}]; valid tables: "
+                + ", ".join(TABLES)
+            )
+        table = out.setdefault(section, {})
+        if not isinstance(table, dict):
+            raise ConfigError(f"[{section}] must be a table")
+        table[key] = value
+    return out
+
+
+# --------------------------------------------------------------------------- files
+
+
+def loads_config(text: str, overrides: Sequence[str] = ()) -> Config:
+    """Parse TOML text, apply overrides, validate."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"not valid TOML: {exc}") from None
+    return from_dict(apply_overrides(data, overrides))
+
+
+def load_config(path: str | Path, overrides: Sequence[str] = ()) -> Config:
+    """Read, override and validate a config file.
+
+    Raises
+    ------
+    ConfigError
+        If the file cannot be read or the config is invalid (the message names the
+        file and the key).
+    """
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ConfigError(f"cannot read {str(path)!r}: {exc.strerror}") from None
+    try:
+        return loads_config(text, overrides)
+    except ConfigError as exc:
+        raise ConfigError(f"{path.name}: {exc}") from None
+
+
+def _fmt(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        return repr(value)  # round-trips exactly
+    if isinstance(value, str):
+        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(value, list | tuple):
+        return "[" + ", ".join(_fmt(v) for v in value) + "]"
+    raise ConfigError(f"cannot write {value!r} to TOML")  # pragma: no cover
+
+
+def to_toml(config: Config, comments: bool = False) -> str:
+    """The resolved ``config`` as TOML text; ``loads_config`` reads it back equal."""
+    lines = []
+    for name, table in to_dict(config).items():
+        if lines:
+            lines.append("")
+        lines.append(f"[{name}]")
+        for key, value in table.items():
+            note = _COMMENTS.get((name, key), "") if comments else ""
+            lines.append(f"{key} = {_fmt(value)}" + (f"  # {note}" if note else ""))
+        if comments:
+            # Optional keys left at their default: shown commented out.
+            for (tab, key), (example, note) in _OPTIONAL.items():
+                if tab == name and key not in table:
+                    lines.append(f"# {key} = {example}  # {note}")
+    return "\n".join(lines) + "\n"
+
+
+_COMMENTS = {
+    ("material", "v"): "downhill speed of the rolling grains [L/T], > 0",
+    ("material", "v_u"): "uphill speed of the exchange fronts [L/T], > 0",
+    ("material", "theta_f"): "angle of repose (tangent) [-], > 0",
+    ("inflow", "kind"): '"constant" (r0) | "linear" (v0) | "table" (t, r0)',
+    ("inflow", "r0"): "rolling thickness at the wall [L], >= 0",
+    ("inflow", "v0"): "growth rate of r(0, t) = v0 t [L/T], > 0",
+    ("inflow", "t"): "node times [T], increasing",
+    ("initial", "kind"): '"empty" | "critical" (d) | "table" (x, h)',
+    ("initial", "d"): "horizontal size of the critical pile [L], >= 0",
+    ("initial", "x"): "node positions [L], increasing, <= 0",
+    ("initial", "h"): "static height at the nodes [L], >= 0",
+    ("solver", "method"): '"grid" (finite volumes) | "exact" (event-driven)',
+    ("solver", "dx"): "grid: cell width [L], > 0",
+    ("solver", "cfl"): "grid: Courant number, (0, 1] upwind, (0, 0.5] muscl",
+    ("solver", "scheme"): 'grid: "muscl" (2nd order) | "upwind" (1st order)',
+    ("output", "t_end"): "final time [T], > 0",
+    ("output", "times"): "instants of the profile figure [T]; [] = five even",
+    ("output", "n_eval"): "evenly spaced output times kept in solution.nc",
+}
+
+
+_OPTIONAL = {
+    ("solver", "dx"): ("0.005", "grid: cell width [L]; default: layer width / 40"),
+    ("solver", "cfl"): ("0.4", "grid: Courant number; default: the solver's"),
+}
+
+
+def default_config(case: str = "empty") -> Config:
+    """Default config of a paper case: "empty" (i), "linear" (i'), "critical" (ii)."""
+    if case not in CASES:
+        raise ConfigError(f"case = {case!r}; allowed: " + ", ".join(map(repr, CASES)))
+    if case == "empty":
+        return Config(output=OutputSpec(t_end=2.0))
+    if case == "linear":
+        return Config(inflow=LinearInflow(), output=OutputSpec(t_end=2.0))
+    return Config(initial=CriticalPile(), output=OutputSpec(t_end=4.0))
+
+
+_HEADERS = {
+    "empty": "Case (i), Sec. II A: an empty bed fed with a constant rolling thickness.",
+    "linear": "Case (i'), Sec. II B: an empty bed fed with r(0, t) = v0 t.",
+    "critical": "Case (ii), Sec. III: a critical pile theta_f (x + d) fed with r0.",
+}
+
+
+def default_config_text(case: str = "empty") -> str:
+    """A complete, commented default config file for ``case`` (TOML)."""
+    cfg = default_config(case)
+    head = [
+        "# heapflow run configuration (TOML). Units: length [L], time [T].",
+        f"# {_HEADERS[case]}",
+        "# Run it with:  heapflow run THIS.toml [--set section.key=value] [--out DIR]",
+        '# Other inflows:  kind = "table", t = [0.0, 1.0], r0 = [0.1, 0.0]',
+        '# Other piles:    kind = "table", x = [-1.0, 0.0], h = [0.0, 0.5]',
+        "",
+    ]
+    return "\n".join(head) + "\n" + to_toml(cfg, comments=True)

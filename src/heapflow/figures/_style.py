@@ -1,0 +1,80 @@
+"""Shared look of every heapflow figure: sizes, colours, line styles, rc settings.
+
+One journal column is 3.4 in (86 mm) wide; two columns are 7.0 in. Fonts are sized so
+that a figure printed at that width reads at 8 pt. Line styles follow the paper: the
+uphill breaks of r and h are solid, the downhill breaks of r are dashed (Figs. 2, 6).
+"""
+
+from __future__ import annotations
+
+import contextlib
+
+COLUMN = 3.4  # [in] one journal column
+PAGE = 7.0  # [in] two columns
+
+# Static grains: a sand colour; rolling grains: blue; fronts: black.
+C_H = "#8c6d31"
+C_H_FILL = "#e7d7a8"
+C_R = "#1f5fa8"
+C_TOTAL = "#444444"
+C_FRONT = "black"
+C_UP = "#b2182b"
+C_DOWN = "#2166ac"
+C_GRID = "#999999"
+C_CRIT = "#555555"
+
+RC = {
+    "font.size": 8.0,
+    "axes.titlesize": 8.0,
+    "axes.labelsize": 8.0,
+    "legend.fontsize": 7.0,
+    "xtick.labelsize": 7.0,
+    "ytick.labelsize": 7.0,
+    "axes.linewidth": 0.6,
+    "lines.linewidth": 1.1,
+    "xtick.major.width": 0.6,
+    "ytick.major.width": 0.6,
+    "xtick.direction": "in",
+    "ytick.direction": "in",
+    "xtick.top": True,
+    "ytick.right": True,
+    "legend.frameon": False,
+    "legend.handlelength": 2.2,
+    "savefig.dpi": 200,
+    "figure.dpi": 100,
+    "mathtext.fontset": "dejavuserif",
+    "font.family": "DejaVu Serif",
+}
+
+
+@contextlib.contextmanager
+def style():
+    """Apply the heapflow rc settings inside a ``with`` block."""
+    import matplotlib as mpl
+
+    with mpl.rc_context(RC):
+        yield
+
+
+def new_figure(width: float, height: float, **kwargs):
+    """A Figure of ``width`` x ``height`` inches, not attached to pyplot (no GUI)."""
+    from matplotlib.figure import Figure
+
+    with style():
+        return Figure(figsize=(width, height), **kwargs)
+
+
+def new_axes(ax=None, width: float = COLUMN, height: float = 2.4):
+    """``ax`` itself, or the single Axes of a new column-size Figure."""
+    if ax is not None:
+        return ax
+    fig = new_figure(width, height, layout="constrained")
+    with style():
+        return fig.add_subplot()
+
+
+def panel_label(ax, text: str, loc: str = "upper left") -> None:
+    """Write a panel label such as "(a)" in a corner of ``ax``."""
+    x, ha = (0.02, "left") if "left" in loc else (0.98, "right")
+    y, va = (0.96, "top") if "upper" in loc else (0.04, "bottom")
+    ax.text(x, y, text, transform=ax.transAxes, ha=ha, va=va, fontsize=7.5)

@@ -1,0 +1,277 @@
+"""Everything ``heapflow paper`` writes: Figs. 1-7, two movies and ``report.html``.
+
+The files are written into a temporary directory beside the target and moved into
+place only when all of them are done, so an error leaves nothing half-written.
+"""
+
+from __future__ import annotations
+
+import io
+import os
+import shutil
+import sys
+import tempfile
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+from .. import exact
+from .data import PAPER, PaperParams
+
+__all__ = ["CAPTIONS", "FORMATS", "check_out_dir", "replace_dir", "write_paper"]
+
+FORMATS = ("png", "pdf", "svg")
+
+CAPTIONS = {
+    1: (
+        "Case (i): profiles from an empty bed.",
+        "Static height h (filled) and rolling thickness r (dashed) at five instants. "
+        "(a) Before t1 the rolling layer ends in a jump that runs downhill at speed v "
+        "and lays down a gentle static slope. (b) At t1 the jump has shrunk to zero "
+        "and r and h coincide. (c) A kink of both profiles climbs towards the wall "
+        "at v_u while the front slows to v_d. (d) At t2 the kink reaches the wall. "
+        "(e) A kink of r alone now runs downhill at v; when it catches the front "
+        "(t3) the pattern (b)-(e) repeats one layer further out.",
+    ),
+    2: (
+        "Case (i): the (t, x)-plane.",
+        "The front (thick) is straight between the points x_m = -m L reached at "
+        "t_{2m-1}. Solid lines: kinks of r and h climbing at v_u from the front to "
+        "the wall. Dashed lines: kinks of r running downhill at v from the wall to "
+        "the front. In each numbered triangle r and h are linear (Eqs. e9, e10); "
+        "the pattern repeats with period L in x: the pile grows layer by layer.",
+    ),
+    3: (
+        "Case (i): slopes against time.",
+        "Slopes of the straight parts of h (lower set, Eq. e12) and of h + r (upper "
+        "set, Eq. e131), over theta_f. Each part keeps its slope while it exists, "
+        "so the slopes change only by jumps; where two segments overlap in time the "
+        "profile has two parts with different slopes. Dotted: the t^-1/2 "
+        "asymptotes, Eqs. (e13) and (e132).",
+    ),
+    4: (
+        "Case (i'): linearly growing input r(0, t) = v0 t.",
+        "h (filled) and h + r at three instants. No events and no layers: the front "
+        "moves at a constant speed v_d (Eq. i2, ERRATA 6). (a) v0 far above v0* "
+        "(Eq. i5): the front runs at nearly v and most grains roll. (b) v0 far "
+        "below v0*: the front is slow, the static slope is nearly critical and few "
+        "grains roll.",
+    ),
+    5: (
+        "Case (ii): profiles from a critical pile.",
+        "Static height h (filled) and rolling thickness r (dashed, magnified) at the "
+        "seventeen instants (a)-(q) of the narrative of Sec. III, in the event order "
+        "that the narrative assumes (ERRATA 12). t_h and t_n are two crossings of "
+        "break lines that the paper describes but does not name.",
+    ),
+    6: (
+        "Case (ii): the (t, x)-plane.",
+        "Compared with Fig. 2 each break line is split in two, v_u (t - t_{2m}^-) "
+        "and v_u (t - t_{2m}) (solid), -v (t - t_{2m}^-) and -v (t - t_{2m}) "
+        "(dashed), and the front rests on plateaus at -d - m L for the constant "
+        "time (v + v_u) d / (v v_u) (Eq. e13004): a memory of the initial pile "
+        "that never fades.",
+    ),
+    7: (
+        "Case (ii): the static slope against time.",
+        "Slopes of the straight parts of h over theta_f (Eq. e13005, ERRATA 2). "
+        "Parts at exactly the critical slope (black) keep appearing at all times; "
+        "the moving parts (brown) approach theta_f from below. The strip counts "
+        "the parts present at once: up to three.",
+    ),
+}
+
+
+def check_out_dir(out: str | Path) -> Path:
+    """Validate an output directory before anything is written.
+
+    It may not exist yet (its parent must then be a writable directory) or be a
+    directory. Raises ValueError with one line otherwise.
+    """
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {str(out)!r} exists and is not a directory")
+    parent = out.absolute().parent
+    if not parent.is_dir():
+        raise ValueError(
+            f"--out {str(out)!r}: the parent {str(parent)!r} is not a directory"
+        )
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise ValueError(f"--out {str(out)!r}: {str(parent)!r} is not writable")
+    return out
+
+
+def replace_dir(tmp: Path, out: Path) -> None:
+    """Move the finished ``tmp`` to ``out``, replacing an older ``out``."""
+    # mkdtemp makes the directory private (0o700); give it the usual permissions.
+    umask = os.umask(0)
+    os.umask(umask)
+    tmp.chmod(0o777 & ~umask)
+    old = None
+    if out.exists():
+        old = out.with_name(f".{out.name}.old-{os.getpid()}")
+        out.rename(old)
+    tmp.rename(out)
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
+
+
+def _progress(total: int, enabled: bool):
+    from tqdm import tqdm
+
+    return tqdm(
+        total=total,
+        file=sys.stderr,
+        disable=not enabled,
+        unit="step",
+        desc="heapflow paper",
+        leave=False,
+    )
+
+
+def write_paper(
+    out: str | Path = "heapflow-paper",
+    formats: Sequence[str] = ("png",),
+    *,
+    params: PaperParams = PAPER,
+    progress: bool = True,
+    solvers: bool = True,
+    movies: bool = True,
+) -> Path:
+    """Write Figs. 1-7, the movies and ``report.html`` into ``out``.
+
+    Parameters
+    ----------
+    out : str or Path
+        Target directory; created, or replaced when everything is done.
+    formats : sequence of {"png", "pdf", "svg"}
+        File formats of the figures.
+    params : PaperParams
+        The parameters of the figures.
+    progress : bool
+        Show a tqdm bar on stderr.
+    solvers : bool
+        Fill the solver columns of the table with runs of the solvers that exist.
+    movies : bool
+        Write the movies.
+
+    Returns
+    -------
+    Path
+        ``out``.
+    """
+    formats = [f.strip().lower() for f in formats if f.strip()]
+    bad = [f for f in formats if f not in FORMATS]
+    if bad or not formats:
+        raise ValueError(
+            f"--format {','.join(formats) or '(empty)'}: allowed: " + ",".join(FORMATS)
+        )
+    out = check_out_dir(out)
+    from .movies import movie_suffix, write_movie
+    from .paper import FIGURES
+    from .report import available_methods, headline_rows, render_html
+
+    start = time.perf_counter()
+    methods = available_methods() if solvers else {"exact": False, "grid": False}
+    n_steps = len(FIGURES) + (2 if movies else 0) + 1 + sum(methods.values())
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.absolute().parent))
+    try:
+        bar = _progress(n_steps, progress)
+        figures = []
+        for n, make in FIGURES.items():
+            bar.set_postfix_str(f"fig{n}")
+            fig = make(params)
+            files = []
+            for fmt in formats:
+                name = f"fig{n}.{fmt}"
+                fig.savefig(tmp / name, dpi=200 if fmt == "png" else None)
+                files.append(name)
+            buf = io.BytesIO()
+            fig.savefig(buf, format="png", dpi=130)
+            title, caption = CAPTIONS[n]
+            figures.append(
+                {
+                    "n": n,
+                    "title": title,
+                    "caption": caption,
+                    "png": buf.getvalue(),
+                    "files": files,
+                }
+            )
+            bar.update()
+        movie_list = []
+        if movies:
+            mat = params.material
+            ci = exact.empty_constant(mat, params.r0)
+            cp = exact.critical_pile(mat, params.r0, params.d)
+            suffix = movie_suffix()
+            for name, cf, t_max, cap in (
+                (
+                    f"movie_case_i{suffix}",
+                    ci,
+                    float(ci.event_time(7)),
+                    "case (i), r and h from an empty bed up to t7",
+                ),
+                (
+                    f"movie_case_ii{suffix}",
+                    cp,
+                    cp.event_time("t5-"),
+                    "case (ii), r and h from a critical pile up to t5-",
+                ),
+            ):
+                bar.set_postfix_str(name)
+                write_movie(cf, t_max, tmp / name, title=cap)
+                movie_list.append((name, cap + "; the event times are marked below"))
+                bar.update()
+        rows = headline_rows(params)
+        measured, notes = _measure_solvers(rows, params, methods, bar)
+        bar.set_postfix_str("report")
+        notes.append(
+            f"Written in {time.perf_counter() - start:.1f} s by heapflow paper."
+        )
+        (tmp / "report.html").write_text(
+            render_html(figures, rows, measured, movie_list, params, notes),
+            encoding="utf-8",
+        )
+        bar.update()
+        bar.close()
+        replace_dir(tmp, out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return out
+
+
+def _measure_solvers(rows, params, methods, bar):
+    """Run each available solver on the paper's cases and measure every row."""
+    from ..config import SolverSpec
+    from ..solve import solve
+    from .report import measure, paper_problems
+
+    measured: dict[str, dict | None] = {}
+    notes = []
+    problems = paper_problems(params)
+    for method in ("exact", "grid"):
+        if not methods.get(method):
+            measured[method] = None
+            module = "tracking.solver" if method == "exact" else "grid.solver"
+            notes.append(
+                f"The {method} solver (heapflow.{module}) is not available yet: its "
+                f"column shows {chr(0x2014)}."
+            )
+            continue
+        bar.set_postfix_str(f"{method} solver")
+        table: dict[str, float | None] = {}
+        for case, (problem, t_end) in problems.items():
+            import numpy as np
+
+            t_eval = np.linspace(0.0, t_end, 401)
+            # The same default options as `heapflow run`.
+            options = SolverSpec(method=method).options()
+            sol = solve(problem, t_end, method=method, t_eval=t_eval, **options)
+            for row in rows:
+                if row.case == case:
+                    table[row.case + ":" + row.name] = measure(sol, row)
+        measured[method] = table
+        bar.update()
+    return measured, notes

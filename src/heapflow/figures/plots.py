@@ -1,0 +1,372 @@
+"""The four standard plots of a run: profiles, (t, x) diagram, slopes, mass balance.
+
+Each takes a :class:`heapflow.Solution` (from either method) or a closed form from
+:mod:`heapflow.exact`, draws on ``ax`` (a new column-size Axes when ``ax`` is None)
+and returns the Axes. They never solve anything.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from . import _style as S
+from ._source import as_source
+
+__all__ = [
+    "array_slopes",
+    "plot_mass",
+    "plot_profiles",
+    "plot_slopes",
+    "plot_spacetime",
+    "state_slopes",
+]
+
+
+def _theta_f(src) -> float:
+    obj = src.obj
+    mat = obj.problem.material if src.is_solution else obj.material
+    return float(mat.theta_f)
+
+
+def _time_colors(n: int):
+    import matplotlib as mpl
+
+    cmap = mpl.colormaps["viridis"]
+    return [cmap(0.05 + 0.8 * i / max(n - 1, 1)) for i in range(n)]
+
+
+def plot_profiles(
+    obj,
+    times: Sequence[float],
+    ax=None,
+    *,
+    x_min: float | None = None,
+    fields: Sequence[str] = ("h", "r"),
+    r_scale: float = 1.0,
+    legend: bool = True,
+):
+    """Static height h(x) (solid) and rolling thickness r(x) (dashed) at ``times``.
+
+    Parameters
+    ----------
+    obj : Solution or closed form
+        What to draw. A grid run is drawn at the output time nearest each request.
+    times : sequence of float
+        Instants [T].
+    ax : matplotlib Axes, optional
+        Where to draw; a new column-size Axes by default.
+    x_min : float, optional
+        Left end of the x axis [L]; by default just beyond the furthest front.
+    fields : sequence of {"h", "r", "h+r"}
+        What to draw: h solid, r dashed, h + r dotted.
+    r_scale : float
+        Draw r multiplied by this factor (the legend says so) [-].
+    legend : bool
+        Add a legend.
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+    """
+    src = as_source(obj)
+    times = [float(t) for t in np.atleast_1d(times)]
+    if not times:
+        raise ValueError("times is empty; give at least one instant")
+    unknown = set(fields) - {"h", "r", "h+r"}
+    if unknown:
+        raise ValueError(f"fields = {fields!r}; allowed: 'h', 'r', 'h+r'")
+    with S.style():
+        ax = S.new_axes(ax)
+        colors = _time_colors(len(times)) if len(times) > 1 else [S.C_H]
+        fronts = []
+        for t, c in zip(times, colors, strict=True):
+            x, r, h, t_used = src.state(t)
+            fronts.append(float(src.front(t_used)))
+            lab = f"$t = {t_used:.3g}$"
+            c_h = c
+            c_r = c if len(times) > 1 else S.C_R
+            if "h" in fields:
+                if len(times) == 1:
+                    ax.fill_between(x, 0.0, h, color=S.C_H_FILL, lw=0)
+                ax.plot(x, h, color=c_h, ls="-", label=lab if len(times) > 1 else "h")
+            if "r" in fields:
+                ax.plot(
+                    x,
+                    r_scale * r,
+                    color=c_r,
+                    ls="--",
+                    label=None if len(times) > 1 else _rlabel(r_scale),
+                )
+            if "h+r" in fields:
+                ax.plot(
+                    x, h + r, color=c, ls=":", label=None if len(times) > 1 else "h + r"
+                )
+        lo = x_min if x_min is not None else 1.08 * min(min(fronts), -1e-12)
+        ax.set_xlim(lo, 0.0)
+        ax.set_ylim(bottom=0.0)
+        ax.set_xlabel("position $x$ [L]")
+        ax.set_ylabel("height, thickness [L]")
+        if legend:
+            if len(times) > 1:
+                from matplotlib.lines import Line2D
+
+                handles, labels = ax.get_legend_handles_labels()
+                style_keys = {
+                    "h": ("-", "$h$ (static)"),
+                    "r": ("--", _rlabel(r_scale)),
+                    "h+r": (":", "$h + r$"),
+                }
+                for f in fields:
+                    ls, name = style_keys[f]
+                    handles.append(Line2D([], [], color="0.3", ls=ls))
+                    labels.append(name)
+                ax.legend(handles, labels, loc="upper left", ncols=2)
+            else:
+                ax.legend(loc="upper left")
+    return ax
+
+
+def _rlabel(scale: float) -> str:
+    if scale == 1.0:
+        return "$r$ (rolling)"
+    return f"${scale:g}\\,r$ (rolling)"
+
+
+def plot_spacetime(obj, t_max: float | None = None, ax=None, *, shade: bool = True):
+    """The (t, x)-plane: front x_f(t) (thick line), rolling region, events.
+
+    The region where grains roll (r > 0) is shaded by r; events are dots labelled
+    with the paper's names. For the break lines of the closed forms see
+    :func:`heapflow.figures.figure_2` and :func:`heapflow.figures.figure_6`.
+
+    Parameters
+    ----------
+    obj : Solution or closed form
+    t_max : float, optional
+        Last time [T]; required for a closed form, by default the run's end.
+    ax : matplotlib Axes, optional
+    shade : bool
+        Shade the rolling region by r.
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+    """
+    src = as_source(obj)
+    t_max = src.t_max(t_max) if t_max is None else float(t_max)
+    with S.style():
+        ax = S.new_axes(ax, height=2.6)
+        if src.is_solution:
+            sel = np.asarray(src.obj.t) <= t_max
+            tt = np.asarray(src.obj.t)[sel]
+        else:
+            tt = np.linspace(0.0, t_max, 400)
+        xf = src.front(tt)
+        x_lo = 1.05 * float(min(np.min(xf), -1e-12))
+        if shade:
+            if src.is_solution:
+                x = np.asarray(src.obj.x)
+                r = np.asarray(src.obj.r)[sel]
+            else:
+                x = np.linspace(x_lo, 0.0, 300)
+                tg, xg = np.meshgrid(tt, x, indexing="ij")
+                r = np.asarray(src.obj.r(xg, tg))
+            rm = np.ma.masked_less_equal(r, 0.0)
+            mesh = ax.pcolormesh(
+                tt,
+                x,
+                rm.T,
+                cmap="Blues",
+                shading="nearest",
+                alpha=0.55,
+                rasterized=True,
+            )
+            cb = ax.figure.colorbar(mesh, ax=ax, pad=0.02, fraction=0.05)
+            cb.set_label("rolling thickness $r$ [L]")
+        ax.plot(tt, xf, color=S.C_FRONT, lw=1.6, label="front $x_f(t)$")
+        evs = src.events(t_max)
+        if evs:
+            ax.plot(
+                [e.t for e in evs],
+                [e.x for e in evs],
+                "o",
+                ms=3,
+                mfc="white",
+                mec="black",
+                mew=0.7,
+                label="events",
+            )
+        ax.set_xlim(0.0, t_max)
+        ax.set_ylim(x_lo, 0.0)
+        ax.set_xlabel("time $t$ [T]")
+        ax.set_ylabel("position $x$ [L]")
+        ax.legend(loc="lower left")
+    return ax
+
+
+def array_slopes(
+    x: np.ndarray, y: np.ndarray, theta_f: float, min_width: float | None = None
+) -> list[tuple[float, float, float]]:
+    """Straight stretches of a sampled profile: ``(x_left, x_right, slope)``.
+
+    Consecutive cell slopes that agree within 0.4 % of theta_f form one stretch; a
+    stretch shorter than ``min_width`` (default: 3 cells or 2 % of the pile) is a
+    smeared kink and is dropped. Only the part of the profile where y > 0 is used.
+
+    Parameters
+    ----------
+    x, y : ndarray
+        Positions [L] and values [L].
+    theta_f : float
+        Angle of repose [-], the scale of the tolerance.
+    min_width : float, optional
+        Shortest stretch kept [L].
+    """
+    x = np.asarray(x, dtype=float)
+    y = np.asarray(y, dtype=float)
+    inside = np.nonzero(y > 0)[0]
+    if inside.size < 3:
+        return []
+    i0, i1 = int(inside[0]), int(inside[-1])
+    xs, ys = x[i0 : i1 + 1], y[i0 : i1 + 1]
+    s = np.diff(ys) / np.diff(xs)
+    width = xs[-1] - xs[0]
+    dx = float(np.median(np.diff(xs)))
+    if min_width is None:
+        min_width = max(3.0 * dx, 0.02 * width)
+    tol = 4e-3 * theta_f
+    out = []
+    start = 0
+    for j in range(1, s.size + 1):
+        if j == s.size or abs(s[j] - np.mean(s[start:j])) > tol:
+            if xs[j] - xs[start] >= min_width:
+                out.append((float(xs[start]), float(xs[j]), float(np.mean(s[start:j]))))
+            start = j
+    return out
+
+
+def state_slopes(src, t: float, field: str = "h") -> list[tuple[float, float, float]]:
+    """Straight pieces ``(x_left, x_right, slope)`` of h or h + r at time ``t``."""
+    src = as_source(src)
+    prof = src.profiles(t)
+    if prof is not None:
+        r, h = prof
+        return (h if field == "h" else h + r).pieces()
+    x, r, h, _ = src.state(t)
+    return array_slopes(x, h if field == "h" else h + r, _theta_f(src))
+
+
+def plot_slopes(
+    obj,
+    t_max: float | None = None,
+    ax=None,
+    *,
+    fields: Sequence[str] = ("h", "h+r"),
+    n_times: int = 300,
+):
+    """Slopes of the straight pieces of h and h + r, over theta_f, against time.
+
+    At each time every straight piece of the profile gives one dot, so intervals with
+    two or three slopes at once (Figs. 3 and 7) show as overlapping rows.
+
+    Parameters
+    ----------
+    obj : Solution or closed form
+    t_max : float, optional
+        Last time [T]; required for a closed form.
+    ax : matplotlib Axes, optional
+    fields : sequence of {"h", "h+r"}
+    n_times : int
+        Number of instants sampled for a closed form or an exact run.
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+    """
+    src = as_source(obj)
+    t_max = src.t_max(t_max) if t_max is None else float(t_max)
+    theta_f = _theta_f(src)
+    if src.is_solution and src.obj.dense is None:
+        tt = np.asarray(src.obj.t)
+        tt = tt[(tt > 0) & (tt <= t_max)]
+    else:
+        tt = np.linspace(t_max / n_times, t_max, n_times)
+    style = {
+        "h": (S.C_H, "$\\theta_h/\\theta_f$"),
+        "h+r": (S.C_R, "$\\theta_{h+r}/\\theta_f$"),
+    }
+    with S.style():
+        ax = S.new_axes(ax)
+        for field in fields:
+            pts_t, pts_s = [], []
+            for t in tt:
+                for _, _, s in state_slopes(src, float(t), field):
+                    pts_t.append(t)
+                    pts_s.append(s / theta_f)
+            color, label = style[field]
+            ax.plot(pts_t, pts_s, ".", ms=1.5, color=color, label=label)
+        ax.axhline(1.0, color=S.C_GRID, lw=0.6, ls=":")
+        ax.set_xlim(0.0, t_max)
+        ax.set_xlabel("time $t$ [T]")
+        ax.set_ylabel("slope / $\\theta_f$ [-]")
+        ax.legend(loc="best", markerscale=4)
+    return ax
+
+
+def plot_mass(obj, t_max: float | None = None, ax=None):
+    """Grain balance, Eq. (e2001): the integral of h + r against what was poured.
+
+    The left axis shows both amounts [L^2]; the right axis the defect total - poured,
+    relative to the poured amount.
+
+    Parameters
+    ----------
+    obj : Solution or closed form
+    t_max : float, optional
+        Last time [T]; required for a closed form.
+    ax : matplotlib Axes, optional
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+        The left (amounts) axis; the defect axis is ``ax.right_ax``.
+    """
+    src = as_source(obj)
+    t_max = src.t_max(t_max) if t_max is None else float(t_max)
+    if src.is_solution:
+        m = src.mass(None)
+        sel = m["t"] <= t_max
+        m = {k: v[sel] for k, v in m.items()}
+    else:
+        m = src.mass(np.linspace(0.0, t_max, 120))
+    with S.style():
+        ax = S.new_axes(ax)
+        ax.plot(
+            m["t"],
+            m["poured"],
+            color=S.C_TOTAL,
+            lw=2.2,
+            alpha=0.35,
+            label="poured + initial",
+        )
+        ax.plot(m["t"], m["total"], color=S.C_H, ls="--", label="$\\int (h + r)\\,dx$")
+        ax.set_xlabel("time $t$ [T]")
+        ax.set_ylabel("grains [L$^2$]")
+        ax.set_xlim(0.0, t_max)
+        ax.set_ylim(bottom=0.0)
+        right = ax.twinx()
+        with np.errstate(divide="ignore", invalid="ignore"):
+            rel = np.where(m["poured"] > 0, m["mass_defect"] / m["poured"], 0.0)
+        right.plot(m["t"], rel, color=S.C_UP, lw=0.8, label="relative defect")
+        right.set_ylabel("(total - poured) / poured [-]", color=S.C_UP)
+        right.tick_params(axis="y", colors=S.C_UP)
+        lim = max(float(np.max(np.abs(rel))) * 1.5, 1e-12)
+        right.set_ylim(-lim, lim)
+        right.ticklabel_format(axis="y", style="sci", scilimits=(-2, 2))
+        h1, l1 = ax.get_legend_handles_labels()
+        h2, l2 = right.get_legend_handles_labels()
+        ax.legend(h1 + h2, l1 + l2, loc="upper left")
+        ax.right_ax = right
+    return ax

@@ -1,0 +1,70 @@
+"""Plain-NumPy twins of :mod:`heapflow.grid._kernels`, one per kernel, same signatures.
+
+They are the executable specification: vectorised array expressions that a reader
+can check against Eq. (e1) line by line, and that the tests compare with the
+compiled kernels on random input. They share :func:`settle` (the exchange switch)
+with the kernels, as its pure-Python function, so the rule "exchange only where
+grains roll, deposit limited to the grains present" exists once.
+
+The grid layout is drawn in :mod:`heapflow.grid._kernels`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ._kernels import settle as _settle_jit
+
+__all__ = ["advance", "muscl_stage", "settle", "upwind_stage"]
+
+#: The very function the kernels compile, called on arrays.
+settle = getattr(_settle_jit, "py_func", _settle_jit)
+
+
+def _mc(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    s = np.minimum(np.minimum(2.0 * np.abs(a), 2.0 * np.abs(b)), 0.5 * np.abs(a + b))
+    return np.where(a * b <= 0.0, 0.0, np.where(a > 0.0, s, -s))
+
+
+def upwind_stage(r, h, r_in, nu, nu_u, theta_dx, r_out, h_out) -> None:
+    """Twin of :func:`heapflow.grid._kernels.upwind_stage`."""
+    r_right = np.append(r[1:], r_in)
+    r_star = r + nu * (r_right - r)
+    h_left = np.concatenate((h[:1], h[:-1]))
+    ex = nu_u * ((h - h_left) - theta_dx)
+    r_out[:], h_out[:] = settle(r_star, h, ex)
+
+
+def muscl_stage(r, h, r_in, nu, nu_u, theta_dx, r_out, h_out) -> None:
+    """Twin of :func:`heapflow.grid._kernels.muscl_stage`."""
+    rg = np.concatenate((r[:1], r, [r_in, r_in]))  # r[-1] := r[0]; ghosts N, N+1
+    d = np.diff(rg)  # d[j] = rg[j+1] - rg[j]
+    s = _mc(d[:-1], d[1:])  # limited slope of cells 0..N (N = the ghost)
+    face = rg[1:-1] - 0.5 * s  # face value at the left face of cells 0..N
+    face[-1] = r_in  # the wall face takes the ghost value, unreconstructed
+    r_star = r + nu * (face[1:] - face[:-1])
+    hm = np.concatenate((h[:1], h[:-1]))
+    hmm = np.concatenate((hm[:1], hm[:-1]))
+    d_minus = h - hm
+    d_plus = np.append(h[1:] - h[:-1], d_minus[-1])
+    t_i = _mc(d_minus, d_plus)
+    t_m = _mc(hm - hmm, d_minus)
+    slope = d_minus + 0.5 * (t_i - t_m)
+    slope = np.minimum(
+        np.maximum(slope, np.minimum(d_minus, d_plus)), np.maximum(d_minus, d_plus)
+    )
+    ex = nu_u * (slope - theta_dx)
+    r_out[:], h_out[:] = settle(r_star, h, ex)
+
+
+def advance(r, h, r_in, nu, nu_u, theta_dx, order, r1, h1, r2, h2) -> None:
+    """Twin of :func:`heapflow.grid._kernels.advance`."""
+    for value in r_in:
+        if order == 1:
+            upwind_stage(r, h, value, nu, nu_u, theta_dx, r1, h1)
+            r[:], h[:] = r1, h1
+        else:
+            muscl_stage(r, h, value, nu, nu_u, theta_dx, r1, h1)
+            muscl_stage(r1, h1, value, nu, nu_u, theta_dx, r2, h2)
+            r[:] = 0.5 * (r + r2)
+            h[:] = 0.5 * (h + h2)

@@ -1,0 +1,404 @@
+"""Driver of the finite-volume solver: :func:`solve_grid`, behind ``heapflow.solve``.
+
+It unpacks the frozen problem into floats and arrays (the kernels never see a
+dataclass), sizes the grid from mass balance and grows it ahead of the pile, cuts
+[0, t_end] into chunks that end exactly on the output and record times, and calls
+:func:`heapflow.grid._kernels.advance` on each chunk. The grid layout is drawn in
+:mod:`heapflow.grid._kernels`; the method is explained in ``docs/method.md``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from ..diagnostics import foot, kinks, wall_extrapolate
+from ..events import Event, EventKind
+from ..params import Problem
+from ..physics import deposit_slope, layer_width
+from ..solution import Solution
+
+__all__ = ["SCHEMES", "solve_grid"]
+
+#: scheme name -> (spatial order, largest stable cfl, default cfl)
+SCHEMES: dict[str, tuple[int, float, float]] = {
+    "upwind": (1, 1.0, 0.9),
+    "muscl": (2, 0.5, 0.5),
+}
+
+_GUARD = 8  # empty cells kept between the foot's reach and the left end
+_GAUSS = np.polynomial.legendre.leggauss(3)
+
+
+# ----------------------------------------------------------------------- checks
+def _check_positive(name: str, value, allowed: str) -> float:
+    try:
+        val = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} = {value!r} is not a number; {allowed}") from None
+    if not math.isfinite(val) or val <= 0.0:
+        raise ValueError(f"{name} = {value!r}; {allowed}")
+    return val
+
+
+def _check_times(t_end, t_eval) -> tuple[float, np.ndarray | None]:
+    t_end = _check_positive("t_end", t_end, "it must be finite and > 0")
+    if t_eval is None:
+        return t_end, None
+    te = np.asarray(t_eval, dtype=float).reshape(-1)
+    if te.size == 0:
+        raise ValueError("t_eval is empty; give at least one time in [0, t_end]")
+    bad = ~np.isfinite(te) | (te < 0.0) | (te > t_end)
+    if bad.any():
+        raise ValueError(
+            f"t_eval contains {te[bad][0]!r}; every output time must lie in "
+            f"[0, t_end] = [0, {t_end!r}]"
+        )
+    if np.any(np.diff(te) < 0.0):
+        raise ValueError("t_eval must be sorted in increasing order")
+    return t_end, te
+
+
+def _check_r0(values: np.ndarray, times: np.ndarray) -> None:
+    bad = ~np.isfinite(values) | (values < 0.0)
+    if bad.any():
+        j = int(np.argmax(bad))
+        raise ValueError(
+            f"inflow r0(t) returned {float(values[j])!r} at t = {float(times[j])!r}; "
+            "the inflow "
+            "thickness must be finite and >= 0"
+        )
+
+
+# ----------------------------------------------------------------------- inflow
+def _inflow_means(problem: Problem, inflow, edges: np.ndarray) -> np.ndarray:
+    """Mean of r0 over each interval of ``edges`` [L].
+
+    For the parameter inflows this is the exact cumulative integral, so the grains
+    poured are exactly ``problem.poured``; for a callable it is 3-point Gauss-Legendre
+    on each step (exact for cubics), and the poured amount is reported with the same
+    rule, so conservation is checked against what the scheme was actually given.
+    """
+    dt = np.diff(edges)
+    if inflow is None:
+        cum = problem.inflow.cumulative(edges)
+        return np.maximum(np.diff(cum) / dt, 0.0)
+    nodes, weights = _GAUSS
+    mid = 0.5 * (edges[1:] + edges[:-1])
+    tq = mid[:, None] + 0.5 * dt[:, None] * nodes[None, :]
+    vals = _call_inflow(inflow, tq.ravel()).reshape(tq.shape)
+    return 0.5 * vals @ weights
+
+
+def _call_inflow(inflow: Callable, t: np.ndarray) -> np.ndarray:
+    try:
+        out = np.asarray(inflow(t), dtype=float)
+        if out.shape != t.shape:
+            raise TypeError
+    except (TypeError, ValueError):
+        out = np.array([float(inflow(float(s))) for s in t])
+    _check_r0(out, t)
+    return out
+
+
+# ------------------------------------------------------------------------ grid
+def _cell_means(problem: Problem, faces: np.ndarray) -> np.ndarray:
+    """Exact cell averages of the initial piecewise-linear h(x, 0) [L].
+
+    h = 0 beyond the first node (a vertical step if h > 0 there) and keeps the last
+    value up to the wall (:meth:`heapflow.params.TablePile.breakpoints`).
+    """
+    xs, hs = (np.asarray(a, dtype=float) for a in problem.initial_profile())
+    # Cumulative integral from -inf, C(x), at the nodes; h = 0 left of xs[0].
+    seg = 0.5 * (hs[1:] + hs[:-1]) * np.diff(xs)
+    c_nodes = np.concatenate(([0.0], np.cumsum(seg)))
+
+    def cum(x):
+        x = np.asarray(x, dtype=float)
+        j = np.clip(np.searchsorted(xs, x, side="right") - 1, 0, max(xs.size - 2, 0))
+        if xs.size == 1:
+            return np.where(x > xs[0], hs[0] * (x - xs[0]), 0.0)
+        w = xs[j + 1] - xs[j]
+        s = np.where(w > 0, (hs[j + 1] - hs[j]) / np.where(w > 0, w, 1.0), 0.0)
+        dxl = np.clip(x - xs[j], 0.0, w)
+        val = c_nodes[j] + hs[j] * dxl + 0.5 * s * dxl * dxl
+        val = np.where(x > xs[-1], c_nodes[-1] + hs[-1] * (x - xs[-1]), val)
+        return np.where(x <= xs[0], 0.0, val)
+
+    return np.diff(cum(faces)) / np.diff(faces)
+
+
+def _initial_extent(problem: Problem) -> float:
+    xs, hs = problem.initial_profile()
+    pos = [x for x, h in zip(xs, hs, strict=True) if h > 0.0]
+    return float(-min(pos)) if pos else 0.0
+
+
+def _domain_length(problem, t_end, poured_total, extent0) -> float:
+    """Length [L] the pile can reach by t_end, from mass balance.
+
+    The foot never moves faster than the rolling grains, v; and a pile of mass M
+    spread with a static slope no gentler than the deposit slope
+    a = v_u theta_f / (v + v_u) (Eq. e3) reaches at most sqrt(2 M / a) beyond the
+    initial pile. The smaller bound, times a safety factor, is the first guess; the
+    grid also grows ahead of the foot during the run, so a wrong guess costs time,
+    never grains.
+    """
+    m = problem.material
+    mass = problem.initial_mass() + poured_total
+    reach = min(m.v * t_end, 1.5 * math.sqrt(2.0 * mass / deposit_slope(m)))
+    return extent0 + reach
+
+
+# ---------------------------------------------------------------------- solver
+def solve_grid(
+    problem: Problem,
+    t_end: float,
+    t_eval=None,
+    *,
+    dx: float | None = None,
+    scheme: str = "muscl",
+    cfl: float | None = None,
+    inflow: Callable[[np.ndarray], np.ndarray] | None = None,
+    n_record: int = 2001,
+    backend: str = "numba",
+) -> Solution:
+    """Solve Eq. (e1) for ``problem`` on [0, t_end] with finite volumes.
+
+    Parameters
+    ----------
+    problem : Problem
+        Material, inflow and initial pile.
+    t_end : float
+        Final time [T], > 0.
+    t_eval : array_like, optional
+        Sorted output times [T] in [0, t_end]; default 101 equally spaced times.
+    dx : float, optional
+        Cell width [L], > 0. Default: the layer width L = (v + v_u) r0 / (v_u
+        theta_f) (Eq. e8, with r0 the mean inflow) over 40, and at most 1/200 of the
+        expected extent of the pile.
+    scheme : {"muscl", "upwind"}
+        ``"upwind"``: first order, forward Euler. ``"muscl"``: MC-limited
+        reconstruction of r, clipped limited slope of h, SSP-RK2.
+    cfl : float, optional
+        max(v, v_u) dt / dx; in (0, 1] for "upwind" (default 0.9), (0, 0.5] for
+        "muscl" (default 0.5, the bound for r >= 0 within each stage).
+    inflow : callable, optional
+        r0(t) [L] as a Python function of t [T], replacing ``problem.inflow`` (the
+        Problem dataclass holds only the parameter inflows). NaN or negative values
+        raise ValueError.
+    n_record : int
+        Number of equally spaced times at which the foot and h(0, t) are recorded
+        for event detection (>= 3).
+    backend : {"numba", "numpy"}
+        The compiled kernels, or their NumPy twins (slow; for testing).
+
+    Returns
+    -------
+    Solution
+        ``x`` are the cell centres of the final grid; cells added as the grid grew
+        hold r = h = 0 at earlier output times.
+
+    Raises
+    ------
+    ValueError
+        For any option outside its range; nothing is computed in that case.
+
+    References
+    ----------
+    Dorogovtsev & Mendes, Phys. Rev. E 61, 2909 (2000), Eqs. (e1), (e2001).
+    """
+    if not isinstance(problem, Problem):
+        raise ValueError(f"problem = {problem!r}; a heapflow.Problem is required")
+    t_end, te = _check_times(t_end, t_eval)
+    if scheme not in SCHEMES:
+        raise ValueError(
+            f"scheme = {scheme!r}; allowed: {', '.join(map(repr, SCHEMES))}"
+        )
+    order, cfl_max, cfl_default = SCHEMES[scheme]
+    if cfl is None:
+        cfl = cfl_default
+    cfl = _check_positive("cfl", cfl, f"scheme {scheme!r} needs 0 < cfl <= {cfl_max}")
+    if cfl > cfl_max:
+        raise ValueError(f"cfl = {cfl!r}; scheme {scheme!r} needs 0 < cfl <= {cfl_max}")
+    if inflow is not None and not callable(inflow):
+        raise ValueError(f"inflow = {inflow!r}; a callable t -> r0(t) is required")
+    if backend not in ("numba", "numpy"):
+        raise ValueError(f"backend = {backend!r}; allowed: 'numba', 'numpy'")
+    try:
+        n_record = int(n_record)
+    except (TypeError, ValueError):
+        raise ValueError(
+            f"n_record = {n_record!r}; an integer >= 3 is required"
+        ) from None
+    if n_record < 3:
+        raise ValueError(f"n_record = {n_record!r}; it must be >= 3")
+    if te is None:
+        te = np.linspace(0.0, t_end, 101)
+
+    mat = problem.material
+    v, vu, th = mat.v, mat.v_u, mat.theta_f
+    # --- the inflow over [0, t_end] (validated before anything is allocated)
+    probe = np.linspace(0.0, t_end, 257)
+    if inflow is not None:
+        probe_vals = _call_inflow(inflow, probe)
+        poured_guess = v * float(np.trapezoid(probe_vals, probe))
+        r_scale = float(probe_vals.max())
+    else:
+        poured_guess = float(problem.poured(t_end))
+        r_scale = poured_guess / (v * t_end)
+    extent0 = _initial_extent(problem)
+    length = _domain_length(problem, t_end, poured_guess, extent0)
+    if dx is None:
+        guesses = [length / 200.0] if length > 0 else []
+        if r_scale > 0.0:
+            guesses.append(layer_width(mat, r_scale) / 40.0)
+        dx = min(guesses) if guesses else 1.0
+    else:
+        dx = _check_positive("dx", dx, "the cell width must be finite and > 0")
+
+    kernels = _load_kernels(backend)
+    t0_cpu, t0_wall = time.process_time(), time.perf_counter()
+
+    n_cells = max(math.ceil(length / dx) + _GUARD, 2 * _GUARD)
+    faces = dx * (np.arange(-n_cells, 1, dtype=float))
+    h = _cell_means(problem, faces)
+    r = np.zeros(n_cells)
+    mass0 = float(h.sum() * dx)
+    work = [np.empty(n_cells) for _ in range(4)]
+
+    dt_max = cfl * dx / max(v, vu)
+    stops = np.unique(np.concatenate((te, np.linspace(0.0, t_end, n_record))))
+    out_r, out_h, out_n = [], [], []
+    rec_t, rec_front, rec_wall = [], [], []
+    poured = 0.0
+    total_steps = 0
+    grown = 0
+    te_set = {float(s) for s in te}
+
+    def record(t_now: float) -> None:
+        rec_t.append(t_now)
+        rec_front.append(foot(_centres(r.size, dx), r + h))
+        rec_wall.append(float(wall_extrapolate(h)))
+
+    def output(t_now: float) -> None:
+        out_r.append(r.copy())
+        out_h.append(h.copy())
+        out_n.append((t_now, poured))
+
+    t_now = 0.0
+    record(t_now)
+    if 0.0 in te_set:
+        output(t_now)
+    for t_next in stops[stops > 0.0]:
+        n_steps = max(1, math.ceil((t_next - t_now) / dt_max * (1.0 - 1e-12)))
+        dt = (t_next - t_now) / n_steps
+        # Grow the grid (to the left) if the foot could reach the end this chunk:
+        # the foot moves at most at v, so nothing ever leaves the domain.
+        reach = v * (t_next - t_now) / dx + _GUARD
+        first = np.flatnonzero((r + h) > 0.0)
+        lead = int(first[0]) if first.size else r.size
+        if lead < reach:
+            add = max(r.size, math.ceil(reach - lead) + _GUARD)
+            r = np.concatenate((np.zeros(add), r))
+            h = np.concatenate((np.zeros(add), h))
+            work = [np.empty(r.size) for _ in range(4)]
+            grown += 1
+        edges = t_now + dt * np.arange(n_steps + 1)
+        edges[-1] = t_next
+        r_in = _inflow_means(problem, inflow, edges)
+        kernels.advance(r, h, r_in, v * dt / dx, vu * dt / dx, th * dx, order, *work)
+        poured += v * dt * float(r_in.sum())
+        total_steps += n_steps
+        t_now = float(t_next)
+        record(t_now)
+        if t_now in te_set:
+            output(t_now)
+
+    cpu = time.process_time() - t0_cpu
+    wall_s = time.perf_counter() - t0_wall
+    n_final = r.size
+    x = _centres(n_final, dx)
+    R = np.zeros((len(out_r), n_final))
+    H = np.zeros((len(out_h), n_final))
+    for j, (rr, hh) in enumerate(zip(out_r, out_h, strict=True)):
+        R[j, n_final - rr.size :] = rr
+        H[j, n_final - hh.size :] = hh
+    t_out = np.array([a for a, _ in out_n])
+    total = (R + H).sum(axis=1) * dx
+    poured_out = mass0 + np.array([b for _, b in out_n])
+    front = np.array([foot(x, R[j] + H[j]) for j in range(t_out.size)])
+    diagnostics = {
+        "wall_height": wall_extrapolate(H),
+        "total": total,
+        "poured": poured_out,
+        "mass_defect": total - poured_out,
+    }
+    events = _events(np.array(rec_t), np.array(rec_front), np.array(rec_wall))
+    options: dict[str, Any] = {
+        "dx": dx,
+        "scheme": scheme,
+        "cfl": cfl,
+        "n_record": n_record,
+        "backend": backend,
+        "inflow": "problem" if inflow is None else "callable",
+    }
+    stats = {
+        "steps": total_steps,
+        "cells": n_final,
+        "cell_updates": int(total_steps) * n_final,
+        "cpu_time": cpu,
+        "wall_time": wall_s,
+        "grown": grown,
+        "dt_max": dt_max,
+        "record_t": np.array(rec_t),
+        "record_front": np.array(rec_front),
+        "record_wall": np.array(rec_wall),
+    }
+    return Solution(
+        t=t_out,
+        x=x,
+        r=R,
+        h=H,
+        front=front,
+        events=events,
+        diagnostics=diagnostics,
+        problem=problem,
+        method="grid",
+        options=options,
+        status=0,
+        message=f"grid solver ({scheme}) reached t_end = {t_end!r}",
+        stats=stats,
+    )
+
+
+def _centres(n: int, dx: float) -> np.ndarray:
+    return -(n - np.arange(n) - 0.5) * dx
+
+
+def _events(t, front, wall) -> tuple[Event, ...]:
+    """Front and wall-height kinks as events, sorted in time."""
+    out = [
+        Event(t=tk, x=xk, kind=EventKind.FRONT_KINK, label="")
+        for tk, xk in kinks(t, front)
+    ]
+    out += [
+        Event(t=tk, x=0.0, kind=EventKind.WALL_KINK, label="")
+        for tk, _ in kinks(t, wall)
+    ]
+    out.sort(key=lambda e: e.t)
+    return tuple(out)
+
+
+def _load_kernels(backend: str):
+    if backend == "numpy":
+        from . import _reference
+
+        return _reference
+    from . import _kernels
+
+    return _kernels

@@ -1,0 +1,216 @@
+"""Solution <-> xarray.Dataset <-> NetCDF, with the resolved problem on board.
+
+xarray is imported inside the functions, so ``import heapflow`` stays light. The
+problem is stored as a JSON string attribute ``problem`` (one table per dataclass,
+``{"material": {...}, "inflow": {"type": ..., ...}, "initial": {...}}``) from which
+:func:`problem_from_json` rebuilds the identical frozen :class:`~heapflow.Problem`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+
+import numpy as np
+
+from . import params
+from .events import Event, EventKind
+from .params import Problem
+from .solution import Solution
+
+__all__ = [
+    "from_dataset",
+    "load",
+    "problem_from_json",
+    "problem_to_json",
+    "save",
+    "to_dataset",
+]
+
+_TYPES = {
+    cls.__name__: cls
+    for cls in (
+        params.Material,
+        params.ConstantInflow,
+        params.LinearInflow,
+        params.TableInflow,
+        params.EmptyBed,
+        params.CriticalPile,
+        params.TablePile,
+    )
+}
+
+
+def _table(obj) -> dict:
+    out = {"type": type(obj).__name__}
+    for f in dataclasses.fields(obj):
+        val = getattr(obj, f.name)
+        out[f.name] = list(val) if isinstance(val, tuple) else val
+    return out
+
+
+def problem_to_json(problem: Problem) -> str:
+    """The problem as a JSON string, one table per dataclass."""
+    return json.dumps(
+        {
+            "material": _table(problem.material),
+            "inflow": _table(problem.inflow),
+            "initial": _table(problem.initial),
+        },
+        sort_keys=True,
+    )
+
+
+def problem_from_json(text: str) -> Problem:
+    """Rebuild the :class:`Problem` written by :func:`problem_to_json`."""
+    data = json.loads(text)
+    parts = {}
+    for key in ("material", "inflow", "initial"):
+        table = dict(data[key])
+        name = table.pop("type")
+        if name not in _TYPES:
+            raise ValueError(
+                f"problem.{key}.type = {name!r}; allowed: {sorted(_TYPES)}"
+            )
+        cls = _TYPES[name]
+        kwargs = {k: tuple(v) if isinstance(v, list) else v for k, v in table.items()}
+        parts[key] = cls(**kwargs)
+    return Problem(**parts)
+
+
+_UNITS = {
+    "r": ("L", "rolling layer thickness r(x, t)"),
+    "h": ("L", "static height h(x, t)"),
+    "front": ("L", "foot of the pile (leftmost x with h + r > 0)"),
+    "wall_height": ("L", "static height at the wall h(0, t)"),
+    "total": ("L^2", "grains present, integral of h + r"),
+    "poured": ("L^2", "grains initially present plus grains poured"),
+    "mass_defect": ("L^2", "total minus poured"),
+    "event_t": ("T", "time of the event"),
+    "event_x": ("L", "position of the event"),
+    "event_kind": ("1", "kind of the event (heapflow.EventKind name)"),
+    "event_label": ("1", "the paper's label of the event"),
+}
+
+
+def _attrs(name: str) -> dict:
+    units, long_name = _UNITS[name]
+    return {"units": units, "long_name": long_name}
+
+
+def to_dataset(solution: Solution):
+    """The solution as an ``xarray.Dataset`` with dims ``time``, ``x``, ``event``.
+
+    Every variable carries ``units`` and ``long_name``; the attributes hold the
+    problem (JSON), the method, the solver options and the scalar stats.
+    """
+    import xarray as xr
+
+    ev = solution.events
+    data = {
+        "r": (("time", "x"), np.asarray(solution.r), _attrs("r")),
+        "h": (("time", "x"), np.asarray(solution.h), _attrs("h")),
+        "front": (("time",), np.asarray(solution.front), _attrs("front")),
+        "event_t": (
+            ("event",),
+            np.array([e.t for e in ev], dtype=float),
+            _attrs("event_t"),
+        ),
+        "event_x": (
+            ("event",),
+            np.array([e.x for e in ev], dtype=float),
+            _attrs("event_x"),
+        ),
+        "event_kind": (
+            ("event",),
+            np.array([e.kind.name for e in ev], dtype=str),
+            _attrs("event_kind"),
+        ),
+        "event_label": (
+            ("event",),
+            np.array([e.label for e in ev], dtype=str),
+            _attrs("event_label"),
+        ),
+    }
+    for key, val in solution.diagnostics.items():
+        attrs = _attrs(key) if key in _UNITS else {"units": "", "long_name": key}
+        data[key] = (("time",), np.asarray(val, dtype=float), attrs)
+    coords = {
+        "time": ("time", np.asarray(solution.t), {"units": "T", "long_name": "time"}),
+        "x": (
+            "x",
+            np.asarray(solution.x),
+            {"units": "L", "long_name": "position (wall at x = 0)"},
+        ),
+    }
+    scalar_stats = {
+        k: v for k, v in solution.stats.items() if isinstance(v, int | float | str)
+    }
+    attrs = {
+        "problem": problem_to_json(solution.problem),
+        "method": solution.method,
+        "options": json.dumps(dict(solution.options), sort_keys=True, default=str),
+        "stats": json.dumps(scalar_stats, sort_keys=True),
+        "status": int(solution.status),
+        "message": solution.message,
+        "Conventions": "heapflow: lengths in [L], times in [T], consistent units",
+    }
+    return xr.Dataset(data, coords=coords, attrs=attrs)
+
+
+def from_dataset(ds) -> Solution:
+    """Rebuild a :class:`Solution` from :func:`to_dataset` output (no dense output)."""
+    events = tuple(
+        Event(t=float(t), x=float(x), kind=EventKind[str(k)], label=str(lab))
+        for t, x, k, lab in zip(
+            ds["event_t"].values,
+            ds["event_x"].values,
+            ds["event_kind"].values,
+            ds["event_label"].values,
+            strict=True,
+        )
+    )
+    diag = {
+        k: ds[k].values
+        for k in ("wall_height", "total", "poured", "mass_defect")
+        if k in ds
+    }
+    return Solution(
+        t=ds["time"].values,
+        x=ds["x"].values,
+        r=ds["r"].values,
+        h=ds["h"].values,
+        front=ds["front"].values,
+        events=events,
+        diagnostics=diag,
+        problem=problem_from_json(ds.attrs["problem"]),
+        method=str(ds.attrs["method"]),
+        options=json.loads(ds.attrs["options"]),
+        status=int(ds.attrs["status"]),
+        message=str(ds.attrs["message"]),
+        stats=json.loads(ds.attrs["stats"]),
+    )
+
+
+def save(solution: Solution, path) -> Path:
+    """Write the solution to NetCDF at ``path`` (written to a temporary file first,
+    then renamed, so a failed write leaves nothing half-written)."""
+    path = Path(path)
+    tmp = path.with_name(path.name + ".part")
+    try:
+        to_dataset(solution).to_netcdf(tmp, engine="netcdf4")
+        tmp.replace(path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+    return path
+
+
+def load(path) -> Solution:
+    """Read a solution written by :func:`save`."""
+    import xarray as xr
+
+    with xr.open_dataset(Path(path), engine="netcdf4") as ds:
+        ds.load()
+        return from_dataset(ds)

@@ -1,0 +1,163 @@
+"""``heapflow run``: solve a configured scenario and write its files.
+
+:func:`run` validates everything first (config, method, output directory), then
+solves, then writes ``solution.nc`` (through :mod:`heapflow.io`), ``config.toml``
+(the resolved config) and the four standard figures into a temporary directory
+that is moved into place at the end. A bad config leaves no directory behind.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import shutil
+import sys
+import tempfile
+from collections.abc import Sequence
+from pathlib import Path
+
+from .config import Config, ConfigError, load_config, to_toml
+from .figures.report import module_exists
+
+__all__ = ["FIGURE_FILES", "check_method", "prepare", "run"]
+
+FIGURE_FILES = ("profiles.png", "spacetime.png", "slopes.png", "mass.png")
+_MODULES = {"grid": "heapflow.grid.solver", "exact": "heapflow.tracking.solver"}
+
+
+def check_method(method: str) -> None:
+    """Raise a one-line ValueError if the solver of ``method`` is not installed."""
+    module = _MODULES.get(method)
+    if module is None:
+        raise ConfigError(
+            f"method = {method!r}; allowed: " + ", ".join(map(repr, _MODULES))
+        )
+    if not module_exists(module):
+        raise ValueError(
+            f"method {method!r} is not available yet: {module} does not exist"
+        )
+
+
+def prepare(
+    config_path: str | Path,
+    overrides: Sequence[str] = (),
+    method: str | None = None,
+    out: str | Path | None = None,
+) -> tuple[Config, Path]:
+    """Load and validate everything a run needs; nothing is written.
+
+    Returns
+    -------
+    (Config, Path)
+        The resolved config and the output directory.
+    """
+    from .figures.bundle import check_out_dir
+
+    config = load_config(config_path, overrides)
+    if method is not None:
+        try:
+            solver = dataclasses.replace(config.solver, method=method)
+        except ValueError as exc:
+            raise ConfigError(f"--method: {exc}") from None
+        config = dataclasses.replace(config, solver=solver)
+    out_dir = Path(out) if out is not None else Path(f"{Path(config_path).stem}-run")
+    out_dir = check_out_dir(out_dir)
+    check_method(config.solver.method)
+    return config, out_dir
+
+
+def run(
+    config_path: str | Path,
+    overrides: Sequence[str] = (),
+    method: str | None = None,
+    out: str | Path | None = None,
+    progress: bool = True,
+) -> Path:
+    """Solve the scenario of ``config_path`` and write its files into ``out``.
+
+    Parameters
+    ----------
+    config_path : str or Path
+        A TOML config (see :mod:`heapflow.config`).
+    overrides : sequence of str
+        ``section.key=value`` overrides, applied in order.
+    method : {"grid", "exact"}, optional
+        Overrides ``[solver] method``.
+    out : str or Path, optional
+        Output directory; default ``<config stem>-run``.
+    progress : bool
+        Show a progress bar on stderr.
+
+    Returns
+    -------
+    Path
+        The output directory.
+
+    Raises
+    ------
+    ValueError
+        A bad config, an unavailable method or an unusable output directory; raised
+        before anything is written.
+    """
+    from tqdm import tqdm
+
+    from .figures.bundle import replace_dir
+    from .solve import solve
+
+    config, out_dir = prepare(config_path, overrides, method, out)
+    bar = tqdm(
+        total=4, file=sys.stderr, disable=not progress, desc="heapflow run", leave=False
+    )
+    bar.set_postfix_str("solve")
+    sol = solve(
+        config.problem,
+        config.output.t_end,
+        method=config.solver.method,
+        t_eval=config.output.t_eval(),
+        **config.solver.options(),
+    )
+    bar.update()
+    tmp = Path(
+        tempfile.mkdtemp(prefix=f".{out_dir.name}.tmp-", dir=out_dir.absolute().parent)
+    )
+    try:
+        (tmp / "config.toml").write_text(to_toml(config, comments=True), "utf-8")
+        if module_exists("heapflow.io"):
+            bar.set_postfix_str("solution.nc")
+            from . import io as hio
+
+            hio.save(sol, tmp / "solution.nc")
+        else:
+            print(
+                "heapflow: note: heapflow.io is not available yet; solution.nc not "
+                "written",
+                file=sys.stderr,
+            )
+        bar.update()
+        bar.set_postfix_str("figures")
+        write_figures(sol, config, tmp)
+        bar.update(2)
+        bar.close()
+        replace_dir(tmp, out_dir)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return out_dir
+
+
+def write_figures(sol, config: Config, directory: Path) -> list[Path]:
+    """The four standard figures of a run, as PNG files in ``directory``."""
+    from .figures import plot_mass, plot_profiles, plot_slopes, plot_spacetime
+
+    t_end = float(sol.t[-1])
+    axes = {
+        "profiles.png": plot_profiles(sol, config.output.profile_times()),
+        "spacetime.png": plot_spacetime(sol, t_end),
+        "slopes.png": plot_slopes(sol, t_end),
+        "mass.png": plot_mass(sol, t_end),
+    }
+    paths = []
+    for name, ax in axes.items():
+        path = directory / name
+        ax.figure.savefig(path, dpi=200)
+        paths.append(path)
+    return paths

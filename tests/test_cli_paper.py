@@ -1,0 +1,58 @@
+"""`heapflow paper`, in-process: every file, the report, a clean failure."""
+
+from __future__ import annotations
+
+import re
+
+import pytest
+
+from heapflow.cli import main
+from heapflow.figures.report import available_methods, headline_rows
+
+
+@pytest.fixture(scope="module")
+def paper_dir(tmp_path_factory):
+    out = tmp_path_factory.mktemp("paper") / "heapflow-paper"
+    import contextlib
+    import io
+
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        code = main(
+            ["paper", "--out", str(out), "--format", "png,svg", "--no-progress"]
+        )
+    return code, out, buf.getvalue()
+
+
+def test_paper_writes_every_file(paper_dir):
+    code, out, stdout = paper_dir
+    assert code == 0
+    assert str(out) in stdout.strip().splitlines()[-1]
+    for n in range(1, 8):
+        for fmt in ("png", "svg"):
+            assert (out / f"fig{n}.{fmt}").stat().st_size > 1000
+    movies = sorted(p.name for p in out.glob("movie_case_*"))
+    assert len(movies) == 2
+    assert not list(out.parent.glob(".heapflow-paper.tmp-*"))
+
+
+def test_report_has_figures_and_table(paper_dir):
+    _, out, _ = paper_dir
+    html = (out / "report.html").read_text()
+    assert html.count("data:image/png;base64,") == 7
+    rows = headline_rows()
+    assert html.count("<tr>") == len(rows) + 1
+    for row in rows[:5]:
+        assert f"{row.closed:.6g}" in html
+    methods = available_methods()
+    if not methods["exact"]:
+        # The exact-solver column is a dash in every row, never a number.
+        cells = re.findall(r"<tr><td class='l'>.*?</tr>", html)
+        assert all(c.split("<td>")[2].startswith("\u2014") for c in cells)
+
+
+def test_paper_bad_format_leaves_nothing(tmp_path, capsys):
+    out = tmp_path / "p"
+    assert main(["paper", "--out", str(out), "--format", "png,gif"]) == 2
+    assert len(capsys.readouterr().err.strip().splitlines()) == 1
+    assert list(tmp_path.iterdir()) == []

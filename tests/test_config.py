@@ -1,0 +1,139 @@
+"""Config: TOML <-> dataclasses round trip, overrides, and bad configs rejected."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import pytest
+
+from heapflow.cli import main
+from heapflow.config import (
+    CASES,
+    ConfigError,
+    default_config,
+    default_config_text,
+    load_config,
+    loads_config,
+    parse_override,
+    to_toml,
+)
+from heapflow.params import CriticalPile, LinearInflow, TableInflow, TablePile
+
+EXAMPLES = sorted((Path(__file__).parent.parent / "examples").glob("*.toml"))
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_default_text_parses_to_the_default(case):
+    assert loads_config(default_config_text(case)) == default_config(case)
+
+
+@pytest.mark.parametrize("path", EXAMPLES, ids=[p.stem for p in EXAMPLES])
+def test_round_trip_of_every_example(path):
+    cfg = load_config(path)
+    again = loads_config(to_toml(cfg))
+    assert again == cfg
+    assert loads_config(to_toml(again, comments=True)) == cfg
+
+
+def test_examples_cover_every_kind():
+    kinds = {(type(c.inflow), type(c.initial)) for c in map(load_config, EXAMPLES)}
+    assert any(i is TablePile for _, i in kinds)
+    assert any(f is TableInflow for f, _ in kinds)
+    assert any(f is LinearInflow for f, _ in kinds)
+    assert any(i is CriticalPile for _, i in kinds)
+
+
+def test_overrides_are_toml_and_win():
+    text = default_config_text("empty")
+    cfg = loads_config(
+        text,
+        [
+            "material.v=2.5",
+            "initial.kind=critical",
+            "initial.d=0.5",
+            "output.times=[0.1, 0.2]",
+            'solver.scheme="upwind"',
+        ],
+    )
+    assert cfg.material.v == 2.5
+    assert cfg.initial == CriticalPile(d=0.5)
+    assert cfg.output.times == (0.1, 0.2)
+    assert cfg.solver.scheme == "upwind"
+    assert dataclasses.replace(cfg, material=default_config().material) != cfg
+
+
+@pytest.mark.parametrize(
+    "text", ["material.v", "v=1", "material.=1", "material.v=", "material.v=[1,"]
+)
+def test_malformed_set(text):
+    with pytest.raises(ConfigError, match="--set"):
+        parse_override(text)
+
+
+GOOD = default_config_text("empty")
+
+
+def _edit(old: str, new: str) -> str:
+    assert old in GOOD, old
+    return GOOD.replace(old, new, 1)
+
+
+# (name, config text, extra CLI args, a word the one-line message must contain)
+BAD = [
+    ("unknown key", _edit("v = 1.0", "vv = 1.0"), [], "'vv'"),
+    ("unknown table", GOOD + "\n[extra]\na = 1\n", [], "[extra]"),
+    ("wrong type", _edit("v = 1.0", 'v = "fast"'), [], "[material] v"),
+    ("missing table", GOOD.replace("[material]", "[materialx]"), [], "material"),
+    ("missing output", GOOD.split("[output]")[0], [], "[output]"),
+    ("negative speed", _edit("v = 1.0", "v = -1.0"), [], "Material.v"),
+    ("zero theta_f", _edit("theta_f = 0.5", "theta_f = 0.0"), [], "theta_f"),
+    ("t_end <= 0", _edit("t_end = 2.0", "t_end = 0.0"), [], "t_end"),
+    ("bad kind", _edit('kind = "constant"', 'kind = "pulsed"'), [], "kind"),
+    ("key of another kind", _edit("r0 = 0.1", "v0 = 0.1"), [], "'v0'"),
+    ("bad method", _edit('method = "grid"', 'method = "magic"'), [], "method"),
+    ("not TOML", GOOD + "\n[[[\n", [], "TOML"),
+    ("times outside", _edit("times = []", "times = [5.0]"), [], "times"),
+    ("negative r0", _edit("r0 = 0.1", "r0 = -0.1"), [], "r0"),
+    ("list for a number", _edit("r0 = 0.1", "r0 = [0.1]"), [], "[inflow] r0"),
+    ("malformed --set", GOOD, ["--set", "material.v"], "--set"),
+    ("--set unknown table", GOOD, ["--set", "nope.v=1"], "nope"),
+    ("--set bad value", GOOD, ["--set", "material.v=-3"], "Material.v"),
+    ("bad cfl", _edit('scheme = "muscl"', 'scheme = "muscl"\ncfl = 0.9'), [], "cfl"),
+    ("unwritable --out", GOOD, ["--out", "FILE/sub"], "--out"),
+    ("--out is a file", GOOD, ["--out", "FILE"], "--out"),
+]
+
+
+@pytest.mark.parametrize("name,text,extra,word", BAD, ids=[b[0] for b in BAD])
+def test_bad_config_exit_2_one_line_no_output(
+    tmp_path, capsys, name, text, extra, word
+):
+    cfg = tmp_path / "case.toml"
+    cfg.write_text(text)
+    (tmp_path / "FILE").write_text("not a directory")
+    extra = [str(tmp_path / a) if a.startswith("FILE") else a for a in extra]
+    out = tmp_path / "out"
+    args = ["run", str(cfg), "--no-progress"]
+    if "--out" not in extra:
+        args += ["--out", str(out)]
+    before = set(tmp_path.iterdir())
+    assert main([*args, *extra]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1, err
+    assert err[0].startswith("heapflow: error:")
+    assert word in err[0], err[0]
+    assert set(tmp_path.iterdir()) == before  # no output dir, no temp dir
+
+
+def test_missing_config_file(tmp_path, capsys):
+    assert main(["run", str(tmp_path / "nope.toml"), "--out", str(tmp_path / "o")]) == 2
+    assert "cannot read" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()
+
+
+def test_config_command_prints_a_loadable_file(tmp_path, capsys):
+    for case in CASES:
+        assert main(["config", "--case", case]) == 0
+        text = capsys.readouterr().out
+        assert loads_config(text) == default_config(case)

@@ -1,0 +1,359 @@
+"""The data behind Figs. 1-7 against the paper's formulas, and every figure rendered.
+
+The event times here are written out from Eqs. (e7), (e13001) (with ERRATA 1) and
+(e13002) independently of :mod:`heapflow.exact`, so a wrong line in a figure cannot
+agree with a wrong closed form by construction.
+"""
+
+from __future__ import annotations
+
+import io
+
+import matplotlib
+import numpy as np
+import pytest
+
+matplotlib.use("Agg")
+
+import itertools
+
+from heapflow import exact
+from heapflow.figures import (
+    FIGURES,
+    PAPER,
+    PaperParams,
+    figure_1_data,
+    figure_2_data,
+    figure_3_data,
+    figure_4_data,
+    figure_5_data,
+    figure_6_data,
+    figure_7_data,
+    narrative_times,
+    plot_mass,
+    plot_profiles,
+    plot_slopes,
+    plot_spacetime,
+    sample_closed_form,
+)
+from heapflow.figures.report import headline_rows, measure, paper_problems
+
+V, VU, TH, R0, D = PAPER.v, PAPER.v_u, PAPER.theta_f, PAPER.r0, PAPER.d
+S_ = V + VU
+L = S_ * R0 / (VU * TH)  # Eq. (e8)
+C = R0 / (V * VU**2 * TH)
+
+
+def t_i(n: int) -> float:
+    """Case (i), Eq. (e7)."""
+    if n == 0:
+        return 0.0
+    if n % 2 == 0:
+        m = n // 2
+        return m * (m + 1) / 2 * S_**2 * C
+    m = (n + 1) // 2
+    return m / 2 * S_ * ((m - 1) * V + (m + 1) * VU) * C
+
+
+def t_ii(label: str) -> float:
+    """Case (ii), Eqs. (e13001) with ERRATA 1 and (e13002); t_{-1} = d / v."""
+    minus = label.endswith("-")
+    n = int(label[1:].rstrip("-"))
+    if n == -1:
+        return D / V
+    if n % 2 == 0:
+        # t_{2m-2} = m S d/(v v_u) + (m-1) m/2 S^2 C ; t_{2m}^- = m S d/(v v_u) + ...
+        m = n // 2
+        if minus:
+            return m * S_ * D / (V * VU) + m * (m + 1) / 2 * S_**2 * C
+        k = m + 1
+        return k * S_ * D / (V * VU) + (k - 1) * k / 2 * S_**2 * C
+    if minus:
+        m = (n - 1) // 2
+        vm = m * V + (m + 1) * VU
+        return vm * D / (V * VU) + (m + 1) / 2 * S_ * (m * V + (m + 2) * VU) * C
+    m = (n + 1) // 2
+    vm = m * V + (m + 1) * VU
+    return vm * D / (V * VU) + m / 2 * S_ * ((m - 1) * V + (m + 1) * VU) * C
+
+
+def _on_line(line, formula_t0: float, speed: float) -> float:
+    """Largest distance of the line's vertices from x = speed (t - formula_t0)."""
+    return float(np.max(np.abs(line.x - speed * (line.t - formula_t0))))
+
+
+# ------------------------------------------------------------------- Fig. 2
+
+
+def test_fig2_break_lines_lie_on_the_event_formulas():
+    data = figure_2_data(m_max=4)
+    ups = [ln for ln in data.lines if ln.kind == "uphill"]
+    downs = [ln for ln in data.lines if ln.kind == "downhill"]
+    assert len(ups) == 4 and len(downs) >= 3
+    for m, line in enumerate(ups, start=1):
+        # x = v_u (t - t_{2m}) from the front point (t_{2m-1}, x_m) to the wall.
+        assert _on_line(line, t_i(2 * m), VU) < 1e-12
+        assert line.t[0] == pytest.approx(t_i(2 * m - 1), rel=1e-12)
+        assert line.x[0] == pytest.approx(-m * L, rel=1e-12)  # Eq. (e8)
+        assert line.t[-1] == pytest.approx(t_i(2 * m), rel=1e-12)
+    for m, line in enumerate(downs, start=1):
+        assert _on_line(line, t_i(2 * m), -V) < 1e-12
+        assert line.t[0] == pytest.approx(t_i(2 * m), rel=1e-12)
+        assert line.x[0] == 0.0
+        if line.t[-1] < data.t_max:
+            # Ends where the front is at t_{2m+1}: the point x_{m+1}.
+            assert line.t[-1] == pytest.approx(t_i(2 * m + 1), rel=1e-12)
+            assert line.x[-1] == pytest.approx(-(m + 1) * L, rel=1e-12)
+
+
+def test_fig2_front_is_eq_e6_and_passes_the_points_x_m():
+    data = figure_2_data(m_max=4)
+    (front,) = [ln for ln in data.lines if ln.kind == "front"]
+    for t, x in zip(front.t, front.x, strict=True):
+        m = max(k for k in range(0, 10) if k == 0 or t_i(2 * k - 1) <= t + 1e-14)
+        vm = m * V + (m + 1) * VU
+        expect = -m * (m + 1) / 2 * S_**2 / (VU * vm) * R0 / TH - V * VU / vm * t
+        assert x == pytest.approx(expect, rel=1e-12, abs=1e-14)
+    for name, t, x in data.points:
+        m = int(name.split("_")[1])
+        assert (t, x) == pytest.approx((t_i(2 * m - 1), -m * L), rel=1e-12)
+
+
+def test_fig2_numbered_regions_hold_one_linear_piece():
+    cf = exact.empty_constant(PAPER.material, R0)
+    data = figure_2_data(m_max=3)
+    assert [r[0] for r in data.regions][:5] == ["1", "2", "3", "4", "5"]
+    # Region k is a triangle; r and h are linear inside: the value at the centroid is
+    # the mean of the values at three points around it.
+    for _, tc, xc in data.regions:
+        dt, dx = 0.02 * L / VU, 0.02 * L
+        pts_t = np.array([tc - dt, tc + dt, tc])
+        pts_x = np.array([xc, xc, xc + 2 * dx])
+        for f in (cf.r, cf.h):
+            centre = float(f(xc + 2 * dx / 3, tc))
+            assert centre == pytest.approx(float(np.mean(f(pts_x, pts_t))), rel=1e-9)
+
+
+# ------------------------------------------------------------------- Fig. 6
+
+
+def test_fig6_break_lines_lie_on_the_event_formulas():
+    data = figure_6_data(m_max=3)
+    lines = {ln.name: ln for ln in data.lines}
+    # x = -v t and x = v_u (t - t_0), x = -v (t - t_0)
+    assert _on_line(lines["x = -v t"], 0.0, -V) < 1e-12
+    assert _on_line(lines["x = v_u (t - t_0)"], t_ii("t0"), VU) < 1e-12
+    assert _on_line(lines["x = -v (t - t_0)"], t_ii("t0"), -V) < 1e-12
+    n_checked = 3
+    for m in range(1, 4):
+        for minus in ("^-", ""):
+            lab = f"t{2 * m}" + ("-" if minus else "")
+            for speed, name in (
+                (VU, f"x = v_u (t - t_{2 * m}{minus})"),
+                (-V, f"x = -v (t - t_{2 * m}{minus})"),
+            ):
+                if name in lines:
+                    assert _on_line(lines[name], t_ii(lab), speed) < 1e-12, name
+                    n_checked += 1
+    assert n_checked >= 12
+    # Every line starts or ends on the front at a plateau x = -d - (k+1) L or -d.
+    plateaus = [-D] + [-D - (k + 1) * L for k in range(4)]
+    for ln in data.lines:
+        if ln.kind != "front" and ln.t[-1] < data.t_max:
+            ends = [ln.x[0], ln.x[-1]]
+            assert any(min(abs(e - p) for p in plateaus) < 1e-12 for e in ends)
+
+
+def test_fig6_front_plateaus_last_the_motionless_interval():
+    data = figure_6_data(m_max=3)
+    (front,) = [ln for ln in data.lines if ln.kind == "front"]
+    tau = S_ * D / (V * VU)  # Eq. (e13004)
+    flats = [
+        (front.t[i + 1] - front.t[i], front.x[i])
+        for i in range(len(front.t) - 1)
+        if front.x[i + 1] == front.x[i] and front.t[i] > 0
+    ]
+    assert len(flats) >= 2
+    for duration, x in flats[:-1]:  # the last may be cut at t_max
+        assert duration == pytest.approx(tau, rel=1e-12)
+        k = round((-D - x) / L) - 1
+        assert x == pytest.approx(-D - (k + 1) * L, rel=1e-12)  # Eq. (e13003)
+    ticks = {name: t for name, t, _ in data.ticks}
+    assert ticks["t_{1}^-"] == pytest.approx(t_ii("t1-"), rel=1e-12)
+    assert ticks["t_{2}^-"] == pytest.approx(t_ii("t2-"), rel=1e-12)
+
+
+# ------------------------------------------------------------------- Fig. 3
+
+
+def test_fig3_segments_are_eqs_e12_and_e131():
+    data = figure_3_data(m_max=5)
+    h = sorted(data.groups["h"], key=lambda s: s.t_start)
+    for m, seg in enumerate(h, start=1):
+        assert seg.value == pytest.approx(1 - V / (m * S_), rel=1e-12)  # Eq. (e12)
+        assert seg.t_start == pytest.approx(t_i(2 * m - 3) if m > 1 else 0.0)
+        assert seg.t_end == pytest.approx(min(t_i(2 * m), data.t_max))
+    total = data.groups["h+r"]
+    wall = {round(s.t_start, 12): s.value for s in total}
+    for m in range(1, 5):
+        e131a = 1 + (VU - V) / (m * S_)
+        e131b = e131a + V**2 / (m * (m + 1) * S_**2)
+        assert wall[round(t_i(2 * m - 2), 12)] == pytest.approx(e131a, rel=1e-12)
+        assert wall[round(t_i(2 * m - 1), 12)] == pytest.approx(e131b, rel=1e-12)
+
+
+@pytest.mark.parametrize("fig", [3, 7])
+def test_slope_segments_match_the_profiles(fig):
+    """At each time, the slopes of the straight parts of h are the active segments."""
+    if fig == 3:
+        data, cf = figure_3_data(m_max=4), exact.empty_constant(PAPER.material, R0)
+        segs = data.groups["h"]
+    else:
+        data = figure_7_data(m_max=3)
+        cf = exact.critical_pile(PAPER.material, R0, D)
+        segs = data.groups["moving"] + data.groups["critical"]
+    edges = sorted({s.t_start for s in segs} | {s.t_end for s in segs})
+    mids = [0.5 * (a + b) for a, b in itertools.pairwise(edges)]
+    for t in mids[:-1]:
+        active = sorted({round(s.value, 9) for s in segs if s.t_start < t < s.t_end})
+        found = sorted({round(p[2] / TH, 9) for p in cf.profiles(t)[1].pieces()})
+        assert found == active, t
+
+
+def test_fig7_segments_are_eq_e13005():
+    data = figure_7_data(m_max=3)
+    moving = sorted(data.groups["moving"], key=lambda s: s.t_start)
+    for m, seg in enumerate(moving):
+        vm = m * V + (m + 1) * VU
+        assert seg.value == pytest.approx(vm / ((m + 1) * S_), rel=1e-12)
+        # Born at the front at t_{2m-1} (t_{-1} for m = 0), leaves at t_{2m+2}^-.
+        assert seg.t_start == pytest.approx(t_ii(f"t{2 * m - 1}"), rel=1e-12)
+        assert seg.t_end == pytest.approx(min(t_ii(f"t{2 * m + 2}-"), data.t_max))
+    bands = sorted(data.groups["critical"], key=lambda s: s.t_start)
+    assert bands[0].t_start == 0.0 and bands[0].t_end == pytest.approx(t_ii("t0"))
+    for m, seg in enumerate(bands[1:]):
+        assert seg.value == 1.0
+        # ERRATA 2: the band v_u (t - t_{2m+2}) < x < v_u (t - t_{2m+2}^-)
+        assert seg.t_start == pytest.approx(t_ii(f"t{2 * m + 1}-"), rel=1e-12)
+        assert seg.t_end == pytest.approx(min(t_ii(f"t{2 * m + 2}"), data.t_max))
+    _t, n = data.count
+    assert max(n) == 3  # "two or even three parts" (Sec. III)
+
+
+# -------------------------------------------------------------- Figs. 1, 4, 5
+
+
+def test_fig1_panels_are_the_caption_instants():
+    data = figure_1_data()
+    cf = exact.empty_constant(PAPER.material, R0)
+    t = [p.t for p in data.panels]
+    assert t[1] == pytest.approx(t_i(1)) and t[3] == pytest.approx(t_i(2))
+    assert 0 < t[0] < t_i(1) < t[2] < t_i(2) < t[4] < t_i(3)
+    for p in data.panels:
+        inside = (p.x > p.front + 1e-9) & (p.x < -1e-9)
+        assert np.allclose(p.h[inside], cf.h(p.x[inside], p.t), atol=1e-12)
+    # (b), Eq. (e4): r and h coincide at t1.
+    b = data.panels[1]
+    assert np.allclose(b.r, b.h, atol=1e-12)
+
+
+def test_fig4_front_speed_and_regimes():
+    data = figure_4_data()
+    for key, more_rolling in (("a", True), ("b", False)):
+        ex = data[key].extra
+        a = 1 + TH * VU / ex["v0"]
+        # The positive root of (1 + theta_f v_u/v0) v_d^2 + (v_u - v) v_d - v v_u = 0
+        assert a * ex["v_d"] ** 2 + (VU - V) * ex["v_d"] - V * VU == pytest.approx(
+            0.0, abs=1e-12
+        )
+        assert (ex["rolling_over_static"] > 1) is more_rolling
+
+
+def test_fig5_follows_the_narrative_order_and_samples_the_closed_form():
+    cp = exact.critical_pile(PAPER.material, R0, D)
+    data = figure_5_data()
+    assert [p.label for p in data.panels] == [f"({c})" for c in "abcdefghijklmnopq"]
+    times = [p.t for p in data.panels]
+    assert times == sorted(times)
+    for p in data.panels:
+        inside = (p.x > p.front + 1e-9) & (p.x < -1e-9)
+        assert np.allclose(p.h[inside], cp.h(p.x[inside], p.t), atol=1e-12)
+    names = {lab: t for lab, t, _, _ in narrative_times(cp)}
+    # (h): the left end of the rolling layer is on the downhill break -v (t - t_0).
+    r, _ = cp.profiles(names["(h)"])
+    x = np.linspace(-D - L, -1e-9, 20001)
+    left = x[np.argmax(r(x) > 1e-9)]
+    assert left == pytest.approx(-V * (names["(h)"] - t_ii("t0")), abs=2e-4)
+    with pytest.raises(ValueError, match="event order"):
+        narrative_times(exact.critical_pile(PAPER.material, R0, 0.3))
+
+
+# --------------------------------------------------------------------- render
+
+
+@pytest.mark.parametrize("n", sorted(FIGURES))
+def test_each_figure_renders(n):
+    fig = FIGURES[n]()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=60)
+    assert buf.getvalue()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert len(fig.axes) >= 1
+
+
+def test_figures_take_other_parameters():
+    fig = FIGURES[6](PaperParams(d=2.0, r0=0.05))
+    assert fig.axes
+
+
+# ---------------------------------------------------------- plots on a Solution
+
+
+@pytest.fixture(scope="module")
+def sampled():
+    problems = paper_problems()
+    problem, t_end = problems["i"]
+    cf = exact.empty_constant(PAPER.material, R0)
+    t = np.linspace(0.0, t_end, 301)
+    x = np.linspace(-1.2, 0.0, 1201)
+    return cf, sample_closed_form(cf, problem, t, x)
+
+
+def test_plot_functions_on_a_solution(sampled):
+    cf, sol = sampled
+    ax = plot_profiles(sol, [0.5, 1.5])
+    xs, ys = ax.lines[0].get_data()
+    assert np.allclose(ys, cf.h(np.clip(xs, None, 0.0), 0.5), atol=1e-12)
+    assert plot_spacetime(sol).lines
+    ax = plot_slopes(sol)
+    tt, _ss = ax.lines[0].get_data()
+    assert len(tt) > 0
+    ax = plot_mass(sol)
+    tot = ax.lines[1].get_ydata()
+    assert np.allclose(tot, sol.problem.poured(sol.t), rtol=1e-9, atol=1e-12)
+
+
+def test_plot_functions_on_a_closed_form():
+    cf = exact.critical_pile(PAPER.material, R0, D)
+    for ax in (
+        plot_profiles(cf, [1.0, 2.0, 3.0]),
+        plot_spacetime(cf, 4.0),
+        plot_slopes(cf, 4.0, n_times=50),
+        plot_mass(cf, 4.0),
+    ):
+        assert ax.figure is not None
+    with pytest.raises(ValueError, match="t_max"):
+        plot_spacetime(cf)
+
+
+def test_headline_measurements_recover_the_closed_form(sampled):
+    """The solver columns' measuring code, run on a finely sampled closed form."""
+    _, sol = sampled
+    rows = [r for r in headline_rows() if r.case == "i"]
+    checked = 0
+    for row in rows:
+        value = measure(sol, row)
+        assert value is not None, row.name
+        # Slopes are fitted on a grid of 1e-3 [L]; time-sampled quantities to dt.
+        assert value == pytest.approx(row.closed, rel=2e-2, abs=2e-3), row.name
+        checked += 1
+    assert checked >= 15

@@ -1,0 +1,144 @@
+"""Layer 3: the grid solver against the closed forms of heapflow.exact.
+
+Cases (i) (empty bed, constant inflow, t = t_8), (i') (linear inflow) and (ii)
+(critical pile, d = 3 d* and d = d*/2, t = t_7), each for v_u < v, v_u = v and
+v_u > v, at dx = L/10, L/20, L/40 (L the layer width). The thresholds on the fitted
+orders are the orders measured when the tests were written (see benchmarks/RESULTS.md
+and docs/method.md) minus a margin of about 0.15; the errors are printed on failure.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from _grid_cases import V_US, case, errors, fitted_order
+from heapflow.events import EventKind
+from heapflow.solve import solve
+
+NS = (10, 20, 40)
+
+# Minimum fitted orders (h, r, front) for scheme="muscl", from measurement - margin.
+MUSCL_MIN = {
+    ("i", "vu<v"): (0.6, 0.4, 0.85),
+    ("i", "vu=v"): (0.45, 0.1, 0.85),
+    ("i", "vu>v"): (0.35, 1.2, 0.85),
+    ("i'", "vu<v"): (1.8, 1.8, 0.85),
+    ("i'", "vu=v"): (1.7, 1.8, 0.85),
+    ("i'", "vu>v"): (1.45, 1.45, 0.85),
+    ("ii-big", "vu<v"): (0.9, 0.65, 0.85),
+    ("ii-big", "vu=v"): (0.85, 0.6, 0.85),
+    ("ii-big", "vu>v"): (0.9, 0.7, 0.85),
+    ("ii-small", "vu<v"): (0.8, 0.7, 0.85),
+    ("ii-small", "vu=v"): (0.7, 0.65, 0.85),
+    ("ii-small", "vu>v"): (0.2, 0.25, 0.75),
+}
+
+
+def _study(name, lab, scheme):
+    errs = np.array([errors(name, V_US[lab], n, scheme)[:3] for n in NS])
+    fit = [fitted_order(errs[:, k]) for k in range(3)]
+    msg = (
+        f"case {name} {lab} {scheme}: dx = L/{NS}\n"
+        f"  L1(h) = {errs[:, 0]}\n  L1(r) = {errs[:, 1]}\n  front = {errs[:, 2]}\n"
+        f"  fitted orders h, r, front = {np.round(fit, 2)}"
+    )
+    return errs, fit, msg
+
+
+@pytest.mark.parametrize(("name", "lab"), sorted(MUSCL_MIN))
+def test_muscl_orders(name, lab):
+    errs, fit, msg = _study(name, lab, "muscl")
+    print(msg)
+    for k, what in enumerate(("h", "r", "front")):
+        assert fit[k] >= MUSCL_MIN[(name, lab)][k], f"order of {what} too low\n{msg}"
+    # Monotone decrease of every error with dx (no plateau).
+    assert np.all(np.diff(errs, axis=0) < 0.0), msg
+
+
+@pytest.mark.parametrize("lab", sorted(V_US))
+def test_upwind_first_order_on_continuous_front(lab):
+    """Case (i'): no jump ever forms; the first-order scheme is first order."""
+    _, fit, msg = _study("i'", lab, "upwind")
+    print(msg)
+    assert fit[0] >= 0.9 and fit[1] >= 0.9, msg
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="case (i): the jump front of t < t1 is smeared over ~sqrt(dx t) cells "
+    "and the front cell over-deposits near t1; h converges at order 0.5-0.75 only "
+    "(docs/method.md, 'What is not first order')",
+)
+@pytest.mark.parametrize("lab", sorted(V_US))
+def test_case_i_first_order_target(lab):
+    _, fit, msg = _study("i", lab, "muscl")
+    assert fit[0] >= 0.9, msg
+
+
+@pytest.mark.parametrize(
+    ("name", "lab"),
+    [("i'", "vu<v"), ("i'", "vu>v"), ("ii-big", "vu<v"), ("ii-big", "vu>v")],
+)
+def test_muscl_beats_upwind_at_equal_cost(name, lab):
+    """MUSCL on dx beats upwind on dx/2, at about the same number of cell updates.
+
+    MUSCL takes two stages per step at cfl 0.5; upwind one stage at cfl 0.9 on twice
+    the cells and about twice the steps: the work ratio is asserted too.
+    """
+    vu = V_US[lab]
+    eh_m, er_m, _, sol_m = errors(name, vu, 20, "muscl")
+    eh_u, er_u, _, sol_u = errors(name, vu, 40, "upwind")
+    work_m = 2 * sol_m.stats["cell_updates"]
+    work_u = sol_u.stats["cell_updates"]
+    msg = (
+        f"{name} {lab}: muscl {eh_m:.2e} {er_m:.2e} (work {work_m}), "
+        f"upwind {eh_u:.2e} {er_u:.2e} (work {work_u})"
+    )
+    assert work_m <= 1.2 * work_u, msg
+    assert eh_m < eh_u and er_m < er_u, msg
+
+
+def _match(found, want):
+    found = np.asarray(found, dtype=float)
+    return np.array([np.min(np.abs(found - w)) if found.size else np.inf for w in want])
+
+
+def _event_errors(name, lab, kinds_front, ns=NS):
+    p, ex, t, length = case(name, V_US[lab])
+    evs = [e for e in ex.events(t) if e.t < 0.95 * t]
+    want_f = sorted({e.t for e in evs if e.kind in kinds_front})
+    want_w = sorted({e.t for e in evs if e.kind is EventKind.BREAK_REACHES_WALL})
+    out = []
+    for n in ns:
+        sol = solve(p, t, t_eval=[t], dx=length / n, scheme="muscl", n_record=2001)
+        fk = [e.t for e in sol.events if e.kind is EventKind.FRONT_KINK]
+        wk = [e.t for e in sol.events if e.kind is EventKind.WALL_KINK]
+        out.append((_match(fk, want_f), _match(wk, want_w)))
+    return out, t
+
+
+@pytest.mark.parametrize("lab", sorted(V_US))
+def test_case_ii_event_times_converge(lab):
+    """Motionless intervals (the front stops at t_{2m+1}^-, restarts at t_{2m+1})
+    and the wall-height kinks t_{2m}^-, t_{2m} converge to Eqs. (e13001), (e13002)."""
+    out, t = _event_errors(
+        "ii-big", lab, (EventKind.FRONT_STOPS, EventKind.FRONT_RESTARTS)
+    )
+    front = [float(np.mean(f)) / t for f, _ in out]
+    wall = [float(np.mean(w)) / t for _, w in out]
+    msg = f"{lab}: mean |t_event - exact| / t, front {front}, wall {wall}"
+    print(msg)
+    assert np.all(np.isfinite(front)) and np.all(np.isfinite(wall)), msg
+    assert front[-1] < 0.7 * front[0] and wall[-1] < 0.7 * wall[0], msg
+    assert front[-1] < 0.02 and wall[-1] < 0.01, msg
+
+
+@pytest.mark.parametrize("lab", sorted(V_US))
+def test_case_i_t1_converges(lab):
+    """The first kink of the front (the jump vanishes, t1, Eq. e7) converges."""
+    out, t = _event_errors("i", lab, (EventKind.JUMP_VANISHES,), ns=(10, 20, 40))
+    err = [float(f[0]) for f, _ in out]
+    msg = f"{lab}: |t1_grid - t1| = {err} (t = {t})"
+    print(msg)
+    assert err[-1] < err[0] and err[-1] < 0.02 * t, msg

@@ -1,0 +1,119 @@
+"""Layer 4: invariants of the grid solver over random piles and inflows (hypothesis).
+
+Grains are conserved to 1e-10 relative, r >= 0 and h >= 0 at every step (the
+output is taken at every step of a short run), h is frozen where no grains roll, and
+the foot never moves uphill. Piles: TablePile with 1..6 pieces, some steeper than
+critical, some flat or empty stretches; inflows: tables with pauses, callables.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import heapflow as hf
+
+THETA = 0.5
+
+
+@st.composite
+def piles(draw):
+    n = draw(st.integers(1, 6))
+    widths = draw(st.lists(st.floats(0.05, 0.5), min_size=n, max_size=n))
+    x = -np.cumsum(widths)[::-1]
+    xs = [*x.tolist(), 0.0]
+    hs = [0.0]
+    for _ in range(n):
+        kind = draw(st.sampled_from(["steep", "critical", "gentle", "flat", "empty"]))
+        w = widths[len(hs) - 1]
+        slope = {"steep": 2.5 * THETA, "critical": THETA, "gentle": 0.3 * THETA}.get(
+            kind, 0.0
+        )
+        nxt = 0.0 if kind == "empty" else hs[-1] + slope * w
+        hs.append(nxt)
+    return hf.TablePile(x=tuple(xs), h=tuple(hs))
+
+
+@st.composite
+def inflows(draw):
+    n = draw(st.integers(2, 5))
+    t = np.cumsum(draw(st.lists(st.floats(0.05, 0.4), min_size=n, max_size=n)))
+    r0 = draw(st.lists(st.sampled_from([0.0, 0.05, 0.1, 0.2]), min_size=n, max_size=n))
+    return hf.TableInflow(t=(0.0, *t.tolist()), r0=(0.1, *r0))
+
+
+def _check(sol, t_end):
+    total = sol.diagnostics["total"]
+    poured = sol.diagnostics["poured"]
+    rel = np.abs(total - poured) / np.maximum(poured, 1e-300)
+    assert rel.max() < 1e-10, rel.max()
+    assert sol.r.min() >= 0.0 and sol.h.min() >= 0.0
+    # h frozen where no grains roll in two successive outputs and their neighbours
+    dry = (sol.r[1:] == 0.0) & (sol.r[:-1] == 0.0)
+    dry[:, 1:] &= dry[:, :-1]
+    dry[:, :-1] &= dry[:, 1:]
+    dry[:, -1] = False  # the wall cell is fed by the inflow ghost within a step
+    dh = np.abs(sol.h[1:] - sol.h[:-1])
+    assert np.all(dh[dry] <= 1e-13 * max(1.0, sol.h.max()))
+    # The foot never moves uphill, up to the sub-cell reconstruction, which is
+    # exact only where the profile is straight over three cells: one cell.
+    dx = sol.x[1] - sol.x[0]
+    assert np.all(np.diff(sol.front) <= dx)
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    pile=piles(),
+    inflow=inflows(),
+    scheme=st.sampled_from(["upwind", "muscl"]),
+    vu=st.sampled_from([0.5, 1.0, 1.0 / 0.3]),
+)
+def test_conservation_positivity(pile, inflow, scheme, vu):
+    p = hf.Problem(
+        material=hf.Material(v=1.0, v_u=vu, theta_f=THETA), inflow=inflow, initial=pile
+    )
+    t_end = 0.6
+    dx = 0.02
+    dt = {"upwind": 0.9, "muscl": 0.5}[scheme] * dx / max(1.0, vu)
+    n_out = int(t_end / dt) + 3  # at least one output per step
+    sol = hf.solve(
+        p, t_end, t_eval=np.linspace(0, t_end, n_out), dx=dx, scheme=scheme, n_record=3
+    )
+    _check(sol, t_end)
+
+
+def test_steep_pile_erodes():
+    """A pile steeper than critical erodes under rolling grains, down to theta_f."""
+    pile = hf.TablePile(x=(-0.4, 0.0), h=(0.0, 0.4))  # slope 1 = 2 theta_f
+    p = hf.Problem(inflow=hf.ConstantInflow(r0=0.05), initial=pile)
+    sol = hf.solve(p, 0.3, dx=0.005)
+    _check(sol, 0.3)
+    # Grains were released: more rolls than was poured in the time.
+    rolling = sol.r[-1].sum() * (sol.x[1] - sol.x[0])
+    assert rolling > p.poured(0.3)
+    # The slope near the wall has relaxed towards theta_f from above.
+    s = np.diff(sol.h[-1][-20:]) / (sol.x[1] - sol.x[0])
+    assert np.median(s) < 0.75
+
+
+def test_callable_inflow_conserves():
+    def r0(t):
+        return 0.1 * (1.0 + np.sin(8.0 * t)) * (t < 0.7)
+
+    p = hf.Problem()
+    sol = hf.solve(p, 1.0, inflow=r0, dx=0.01)
+    _check(sol, 1.0)
+    assert sol.options["inflow"] == "callable"
+    # The poured amount is what r0 delivers (to quadrature accuracy).
+    tq = np.linspace(0.0, 1.0, 200001)
+    want = np.trapezoid(r0(tq), tq)
+    assert abs(sol.diagnostics["poured"][-1] - want) < 1e-6
+
+
+def test_domain_grows_ahead_of_the_pile():
+    """A far-reaching pile (thin inflow, long time) never loses grains at the end."""
+    p = hf.Problem(inflow=hf.ConstantInflow(r0=0.01))
+    sol = hf.solve(p, 5.0, dx=0.01)
+    _check(sol, 5.0)
+    assert sol.x[0] < sol.front[-1] - 5 * (sol.x[1] - sol.x[0])

@@ -1,0 +1,91 @@
+"""Layer 2: every numba kernel against its NumPy twin, on random input.
+
+The comparison itself does not need the JIT, so the same tests run under
+``NUMBA_DISABLE_JIT=1`` (then both sides are Python); ``test_twins_without_jit``
+does exactly that in a subprocess.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from heapflow.grid import _kernels as K
+from heapflow.grid import _reference as R
+
+RNG = np.random.default_rng(20240611)
+
+
+def _random_state(n: int, rng=RNG):
+    """Random r, h >= 0 with dry stretches, steps and steep pieces."""
+    r = rng.uniform(0.0, 0.2, n) * (rng.uniform(size=n) > 0.3)
+    h = np.cumsum(rng.uniform(-0.05, 0.3, n))
+    h = np.maximum(h - h.min(), 0.0) * (rng.uniform(size=n) > 0.1)
+    return r, h
+
+
+@pytest.mark.parametrize("stage", ["upwind_stage", "muscl_stage"])
+@pytest.mark.parametrize("n", [1, 2, 3, 7, 200])
+def test_stage_matches_twin(stage, n):
+    for trial in range(5):
+        r, h = _random_state(n)
+        args = (RNG.uniform(0, 0.3), RNG.uniform(0, 0.5), RNG.uniform(0, 0.5), 0.01)
+        out_k = (np.empty(n), np.empty(n))
+        out_r = (np.empty(n), np.empty(n))
+        getattr(K, stage)(r, h, *args, *out_k)
+        getattr(R, stage)(r, h, *args, *out_r)
+        for a, b in zip(out_k, out_r, strict=True):
+            np.testing.assert_allclose(a, b, rtol=1e-13, atol=1e-15, err_msg=f"{trial}")
+            assert np.all(a >= 0.0)
+
+
+@pytest.mark.parametrize("order", [1, 2])
+def test_advance_matches_twin(order):
+    n = 300
+    r, h = _random_state(n)
+    r_in = RNG.uniform(0.0, 0.2, 25)
+    state_k = (r.copy(), h.copy())
+    state_r = (r.copy(), h.copy())
+    work = [np.empty(n) for _ in range(4)]
+    K.advance(*state_k, r_in, 0.4, 0.45, 0.02, order, *work)
+    R.advance(*state_r, r_in, 0.4, 0.45, 0.02, order, *[np.empty(n) for _ in range(4)])
+    for a, b in zip(state_k, state_r, strict=True):
+        np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-14)
+
+
+def test_settle_is_shared_and_exact():
+    # The one exchange rule: same function object behind both paths.
+    assert R.settle is getattr(K.settle, "py_func", K.settle)
+    r_star = np.array([0.0, 0.1, 0.1, 0.1, 0.0])
+    h = np.array([1.0, 1.0, 0.05, 1.0, 0.0])
+    ex = np.array([-0.5, -0.5, 0.5, 0.02, 1.0])
+    rn, hn = R.settle(r_star, h, ex)
+    # dry cell frozen; deposit limited to r*; erosion limited to h; free exchange.
+    np.testing.assert_allclose(rn, [0.0, 0.0, 0.15, 0.12, 0.0], rtol=1e-15)
+    np.testing.assert_allclose(hn, [1.0, 1.1, 0.0, 0.98, 0.0], rtol=1e-15)
+    assert rn[1] == 0.0 and hn[2] == 0.0  # the limits hit zero exactly
+    for a, b, c in zip(r_star, h, ex, strict=True):
+        assert K.settle(a, b, c) == R.settle(a, b, c)
+
+
+def test_twins_without_jit():
+    """The twin comparison also passes with NUMBA_DISABLE_JIT=1 (pure Python)."""
+    env = dict(os.environ, NUMBA_DISABLE_JIT="1")
+    here = Path(__file__).resolve()
+    cmd = [
+        sys.executable,
+        "-m",
+        "pytest",
+        "-q",
+        "-p",
+        "no:cacheprovider",
+        f"{here}::test_advance_matches_twin",
+        f"{here}::test_settle_is_shared_and_exact",
+    ]
+    res = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stdout + res.stderr

@@ -1,0 +1,290 @@
+"""The exact event-driven solver against the closed forms, and its invariants."""
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import heapflow as hf
+from exact_checks import assert_pde_holds
+from heapflow import EventKind, exact
+from heapflow.tracking import run_exact
+
+UNSUPPORTED = ("does not support", "not supported")
+
+
+class Dense:
+    """Adapter: r(x, t), h(x, t), front(t) of an ExactRun, vectorised over points."""
+
+    def __init__(self, run):
+        self.run = run
+
+    def _field(self, which, x, t):
+        x, t = np.broadcast_arrays(np.asarray(x, float), np.asarray(t, float))
+        out = np.empty(x.shape)
+        for tt in np.unique(t):
+            sel = t == tt
+            out[sel] = self.run.state(float(tt))[which](x[sel])
+        return out
+
+    def r(self, x, t):
+        return self._field(0, x, t)
+
+    def h(self, x, t):
+        return self._field(1, x, t)
+
+    def front(self, t):
+        return np.array([self.run.front(float(tt)) for tt in np.atleast_1d(t)]).reshape(
+            np.shape(t)
+        )
+
+
+def problem(material, inflow, initial):
+    return hf.Problem(material=material, inflow=inflow, initial=initial)
+
+
+def assert_same_state(run, closed, times, rtol=1e-10):
+    for t in times:
+        r, h = run.state(float(t))
+        rc, hc = closed.profiles(float(t))
+        xf = float(closed.front(t))
+        assert run.front(float(t)) == pytest.approx(xf, rel=rtol, abs=1e-12)
+        # Compare on the union of both sets of nodes and between them; skip the
+        # front itself, where r jumps for t < t1.
+        xs = np.union1d(r.x, rc.x)
+        xs = np.union1d(xs, 0.5 * (xs[1:] + xs[:-1]))
+        xs = xs[(xs > xf) & (xs <= 0)]
+        scale_r = max(np.max(np.abs(rc.y)), 1e-300)
+        scale_h = max(np.max(np.abs(hc.y)), 1e-300)
+        np.testing.assert_allclose(r(xs), rc(xs), rtol=0, atol=rtol * scale_r)
+        np.testing.assert_allclose(h(xs), hc(xs), rtol=0, atol=rtol * scale_h)
+
+
+def match_events(run_events, closed_events, rtol=1e-10):
+    """Every closed-form event is in the solver's log with the same kind, t and x."""
+    for e in closed_events:
+        hits = [
+            f
+            for f in run_events
+            if f.kind is e.kind
+            and abs(f.t - e.t) <= rtol * max(1.0, e.t)
+            and abs(f.x - e.x) <= rtol * max(1.0, abs(e.x))
+        ]
+        assert hits, f"closed-form event {e} not found by the exact solver"
+
+
+def test_case_i_through_many_events(params):
+    material, r0 = params
+    closed = exact.empty_constant(material, r0)
+    t_end = float(closed.event_time(48))
+    run = run_exact(problem(material, hf.ConstantInflow(r0=r0), hf.EmptyBed()), t_end)
+    ref = closed.events(t_end * (1 - 1e-9))
+    got = [e for e in run.events if e.t < t_end * (1 - 1e-9)]
+    assert len(ref) >= 40
+    match_events(got, ref)
+    assert len(got) == len(ref)
+    times = np.concatenate(
+        (np.linspace(1e-3, t_end, 150), closed.event_time(np.arange(1, 47)))
+    )
+    assert_same_state(run, closed, times)
+
+
+@pytest.mark.parametrize("d_factor", [0.2, 1.1, 5.0, 30.0])
+def test_case_ii_through_many_events(params, d_factor):
+    material, r0 = params
+    d = d_factor * exact.critical_pile(material, r0, 0.0).critical_d
+    closed = exact.critical_pile(material, r0, d)
+    t_end = closed.event_time("t20")
+    run = run_exact(
+        problem(material, hf.ConstantInflow(r0=r0), hf.CriticalPile(d=d)), t_end
+    )
+    ref = closed.events(t_end * (1 - 1e-9))
+    got = [e for e in run.events if e.t < t_end * (1 - 1e-9)]
+    assert len(ref) >= 40
+    match_events(got, ref)
+    # Besides the paper's events the solver sees where the downhill break meets the
+    # climbing edge (the edge turns and runs down the critical step at speed v).
+    extra = [e for e in got if e.kind is EventKind.BREAK_REACHES_EDGE]
+    assert len(got) == len(ref) + len(extra)
+    times = np.linspace(1e-3, t_end, 200)
+    assert_same_state(run, closed, times)
+    # r of case (ii), which the paper does not give, agrees with the invariant form.
+    for t in times[::10]:
+        r, _ = run.state(float(t))
+        x = np.linspace(float(closed.front(t)), 0.0, 301)[1:]
+        np.testing.assert_allclose(r(x), closed.r(x, t), atol=1e-10 * r0)
+
+
+@pytest.mark.parametrize("v0", [0.01, 0.3, 10.0])
+def test_case_i_prime(params, v0):
+    material, _ = params
+    closed = exact.empty_linear(material, v0)
+    run = run_exact(problem(material, hf.LinearInflow(v0=v0), hf.EmptyBed()), 20.0)
+    assert_same_state(run, closed, np.linspace(1e-3, 20.0, 50))
+    assert run.events == []
+
+
+def test_solve_front_door_returns_a_dense_solution():
+    material = hf.Material()
+    closed = exact.empty_constant(material, 0.1)
+    t_end = float(closed.event_time(10))
+    sol = hf.solve(
+        problem(material, hf.ConstantInflow(r0=0.1), hf.EmptyBed()),
+        t_end,
+        method="exact",
+        t_eval=np.linspace(0, t_end, 21),
+    )
+    assert sol.method == "exact" and sol.success
+    assert sol.r.shape == (21, sol.x.size) and sol.h.shape == sol.r.shape
+    np.testing.assert_allclose(sol.front, closed.front(sol.t), rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(sol.diagnostics["mass_defect"], 0.0, atol=1e-12)
+    _r, h = sol.sol(0.37 * t_end)
+    x = np.linspace(float(closed.front(0.37 * t_end)), 0, 101)[1:]
+    np.testing.assert_allclose(h(x), closed.h(x, 0.37 * t_end), atol=1e-12)
+    times = [e.t for e in sol.events]
+    assert times == sorted(times)
+
+
+# ------------------------------------------------------------- random piles
+
+
+@st.composite
+def piles(draw):
+    """Piecewise-linear piles of 1 to 6 pieces: flat, gentle, critical and steeper."""
+    n = draw(st.integers(1, 6))
+    widths = draw(st.lists(st.floats(0.2, 1.0), min_size=n, max_size=n))
+    slopes = draw(
+        st.lists(
+            st.sampled_from([0.0, 0.2, 0.5, 0.5, 0.8, 1.2]), min_size=n, max_size=n
+        )
+    )  # times theta_f = 0.5: empty/flat, gentle, critical, steeper
+    xs = np.concatenate(([0.0], -np.cumsum(widths)))[::-1]
+    hs = np.concatenate(
+        ([0.0], np.cumsum((np.asarray(slopes) * np.asarray(widths))[::-1]))
+    )
+    return hf.TablePile(x=tuple(xs), h=tuple(0.5 * hs))
+
+
+@st.composite
+def inflows(draw):
+    if draw(st.booleans()):
+        return hf.ConstantInflow(r0=draw(st.floats(0.02, 0.3)))
+    ts = sorted(
+        draw(st.lists(st.floats(0.5, 8.0), min_size=1, max_size=3, unique=True))
+    )
+    rs = draw(
+        st.lists(st.floats(0.02, 0.3), min_size=len(ts) + 1, max_size=len(ts) + 1)
+    )
+    return hf.TableInflow(t=(0.0, *ts), r0=tuple(rs))
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(piles(), inflows(), st.sampled_from([0.5, 1.0, 1 / 0.3]))
+def test_random_piles_conserve_grains_and_satisfy_the_pde(pile, inflow, v_u):
+    material = hf.Material(v=1.0, v_u=v_u, theta_f=0.5)
+    prob = problem(material, inflow, pile)
+    t_end = 6.0
+    try:
+        run = run_exact(prob, t_end)
+    except ValueError as exc:
+        # A clear refusal of an unsupported case is allowed, nothing else.
+        assert any(u in str(exc) for u in UNSUPPORTED), str(exc)
+        return
+    m0 = prob.initial_mass()
+    last_front = 0.0
+    for t in np.linspace(0.0, t_end, 25):
+        r, h = run.state(float(t))
+        lo = min(r.x[0], h.x[0]) - 1.0
+        total = r.integral(lo, 0.0) + h.integral(lo, 0.0)
+        expected = m0 + float(prob.poured(t))
+        assert abs(total - expected) <= 1e-12 * max(expected, 1e-300)
+        assert np.all(r.y >= 0.0) and np.all(h.y >= -1e-14)
+        front = run.front(float(t))
+        assert front <= last_front + 1e-12, "the foot moved uphill"
+        last_front = front
+    times = [e.t for e in run.events]
+    assert times == sorted(times)
+    assert_pde_holds(Dense(run), material, t_end, n=600, seed=1, delta=1e-7)
+
+
+def test_constant_inflow_on_gentle_piles_is_always_supported():
+    """The splitting of the rolling layer needs a changing inflow or a steep stretch."""
+    rng = np.random.default_rng(7)
+    for _ in range(40):
+        n = rng.integers(1, 7)
+        w = rng.uniform(0.2, 1.0, n)
+        slopes = rng.uniform(-0.4, 0.4, n)
+        xs = np.concatenate(([0.0], -np.cumsum(w)))[::-1]
+        hs = np.maximum(np.concatenate(([0.0], np.cumsum((slopes * w)[::-1]))), 0.0)
+        prob = problem(
+            hf.Material(v_u=rng.choice([0.5, 1.0, 3.0])),
+            hf.ConstantInflow(r0=rng.uniform(0.02, 0.3)),
+            hf.TablePile(x=tuple(xs), h=tuple(hs)),
+        )
+        run_exact(prob, 10.0)
+
+
+# ----------------------------------------------------------- degenerate cases
+
+
+def test_v_u_equal_to_v_and_simultaneous_events():
+    # With d = v_u L / v the instants t0 and t1- coincide (ERRATA 12's boundary).
+    material = hf.Material(v=1.0, v_u=1.0, theta_f=0.5)
+    r0 = 0.1
+    lw = exact.empty_constant(material, r0).layer_width
+    closed = exact.critical_pile(material, r0, lw)
+    assert closed.event_time("t0") == pytest.approx(closed.event_time("t1-"))
+    run = run_exact(
+        problem(material, hf.ConstantInflow(r0=r0), hf.CriticalPile(d=lw)),
+        closed.event_time("t12"),
+    )
+    assert_same_state(run, closed, np.linspace(1e-3, closed.event_time("t12"), 100))
+
+
+def test_a_break_landing_on_the_wall():
+    # A pile whose last break sits at the wall itself.
+    pile = hf.TablePile(x=(-1.0, -0.5, 0.0), h=(0.0, 0.05, 0.15))
+    prob = problem(hf.Material(), hf.ConstantInflow(r0=0.1), pile)
+    run = run_exact(prob, 5.0)
+    r, h = run.state(5.0)
+    assert r.integral(-20, 0) + h.integral(-20, 0) == pytest.approx(
+        prob.initial_mass() + float(prob.poured(5.0)), rel=1e-12
+    )
+
+
+def test_single_point_pile_is_the_empty_bed():
+    material = hf.Material()
+    a = run_exact(
+        problem(material, hf.ConstantInflow(r0=0.1), hf.TablePile(x=(0.0,), h=(0.0,))),
+        3.0,
+    )
+    b = run_exact(problem(material, hf.ConstantInflow(r0=0.1), hf.EmptyBed()), 3.0)
+    assert [(e.t, e.kind) for e in a.events] == [(e.t, e.kind) for e in b.events]
+
+
+def test_no_inflow_at_first_then_pouring():
+    inflow = hf.TableInflow(t=(0.0, 1.0, 2.0), r0=(0.0, 0.0, 0.2))
+    prob = problem(hf.Material(), inflow, hf.CriticalPile(d=0.5))
+    run = run_exact(prob, 6.0)
+    assert run.front(0.99) == -0.5
+    r, h = run.state(6.0)
+    assert r.integral(-20, 0) + h.integral(-20, 0) == pytest.approx(
+        prob.initial_mass() + float(prob.poured(6.0)), rel=1e-12
+    )
+
+
+def test_zero_inflow_for_a_while_is_a_clear_error():
+    inflow = hf.TableInflow(t=(0.0, 1.0, 2.0, 3.0), r0=(0.1, 0.0, 0.0, 0.1))
+    with pytest.raises(ValueError, match=r"inflow r0 reaches 0 at t = 1\.0.*grid"):
+        run_exact(problem(hf.Material(), inflow, hf.EmptyBed()), 5.0)
+
+
+def test_vertical_step_is_a_clear_error():
+    pile = hf.TablePile(x=(-1.0, 0.0), h=(0.3, 0.3))
+    with pytest.raises(ValueError, match=r"vertical step at x = -1\.0"):
+        run_exact(problem(hf.Material(), hf.ConstantInflow(r0=0.1), pile), 1.0)
+
+
+def test_unknown_option():
+    with pytest.raises(ValueError, match=r"unknown option.*'dx'"):
+        hf.solve(hf.Problem(), 1.0, method="exact", dx=0.1)

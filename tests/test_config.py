@@ -99,7 +99,18 @@ BAD = [
     ("malformed --set", GOOD, ["--set", "material.v"], "--set"),
     ("--set unknown table", GOOD, ["--set", "nope.v=1"], "nope"),
     ("--set bad value", GOOD, ["--set", "material.v=-3"], "Material.v"),
-    ("bad cfl", _edit('scheme = "muscl"', 'scheme = "muscl"\ncfl = 0.9'), [], "cfl"),
+    (
+        "bad cfl",
+        _edit('scheme = "characteristic"', 'scheme = "muscl"\ncfl = 0.9'),
+        [],
+        "cfl",
+    ),
+    (
+        "cfl with characteristic",
+        _edit('scheme = "characteristic"', 'scheme = "characteristic"\ncfl = 0.5'),
+        [],
+        "cfl",
+    ),
     ("unwritable --out", GOOD, ["--out", "FILE/sub"], "--out"),
     ("--out is a file", GOOD, ["--out", "FILE"], "--out"),
 ]

@@ -52,9 +52,7 @@ def test_layer_period_and_mass_defect_of_grid_solution():
     mat = hf.Material()
     ex = exact.empty_constant(mat, 0.1)
     t = float(ex.event_time(12))
-    sol = hf.solve(
-        hf.Problem(), t, t_eval=np.linspace(0, t, 801), dx=ex.layer_width / 40
-    )
+    sol = hf.solve(hf.Problem(), t, t_eval=np.linspace(0, t, 801))  # default dx
     assert np.max(np.abs(D.mass_defect(sol))) < 1e-12
     np.testing.assert_allclose(D.wall_height(sol), sol.diagnostics["wall_height"])
     lp = D.layer_period(sol)

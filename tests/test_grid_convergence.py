@@ -2,9 +2,9 @@
 
 Cases (i) (empty bed, constant inflow, t = t_8), (i') (linear inflow) and (ii)
 (critical pile, d = 3 d* and d = d*/2, t = t_7), each for v_u < v, v_u = v and
-v_u > v, at dx = L/10, L/20, L/40 (L the layer width). The thresholds on the fitted
-orders are the orders measured when the tests were written (see benchmarks/RESULTS.md
-and docs/method.md) minus a margin of about 0.15; the errors are printed on failure.
+v_u > v (L the layer width). The thresholds on the fitted orders are the orders
+measured when the tests were written (docs/method.md, benchmarks/RESULTS.md) minus a
+margin of about 0.1-0.15; the errors are printed on failure.
 """
 
 from __future__ import annotations
@@ -17,6 +17,28 @@ from heapflow.events import EventKind
 from heapflow.solve import solve
 
 NS = (10, 20, 40)
+NS_CHAR = (40, 80, 160)
+
+# Minimum fitted orders (h, r, front) of the default "characteristic" scheme over
+# dx = L/40, L/80, L/160: first order everywhere, fronts included. Measured
+# (h, r, front): (i) 0.91/0.95/1.03, 0.92/0.94/0.99, 0.92/0.76/1.00; (i')
+# 1.00/1.00/1.00, 1.00/1.00/1.00, 0.98/1.08/1.00; (ii, 3d*) 0.94/0.86/0.99,
+# 0.97/0.89/0.99, 1.23/0.98/1.00; (ii, d*/2) 0.98/0.96/0.97, 0.97/0.98/0.99,
+# 1.07/1.04/1.00 for v_u < v, = v, > v.
+CHAR_MIN = {
+    ("i", "vu<v"): (0.8, 0.85, 0.9),
+    ("i", "vu=v"): (0.8, 0.85, 0.9),
+    ("i", "vu>v"): (0.8, 0.65, 0.9),
+    ("i'", "vu<v"): (0.9, 0.9, 0.9),
+    ("i'", "vu=v"): (0.9, 0.9, 0.9),
+    ("i'", "vu>v"): (0.9, 0.95, 0.9),
+    ("ii-big", "vu<v"): (0.85, 0.75, 0.9),
+    ("ii-big", "vu=v"): (0.85, 0.8, 0.9),
+    ("ii-big", "vu>v"): (1.1, 0.85, 0.9),
+    ("ii-small", "vu<v"): (0.85, 0.85, 0.85),
+    ("ii-small", "vu=v"): (0.85, 0.85, 0.9),
+    ("ii-small", "vu>v"): (0.95, 0.9, 0.9),
+}
 
 # Minimum fitted orders (h, r, front) for scheme="muscl", from measurement - margin.
 MUSCL_MIN = {
@@ -35,11 +57,11 @@ MUSCL_MIN = {
 }
 
 
-def _study(name, lab, scheme):
-    errs = np.array([errors(name, V_US[lab], n, scheme)[:3] for n in NS])
+def _study(name, lab, scheme, ns=NS):
+    errs = np.array([errors(name, V_US[lab], n, scheme)[:3] for n in ns])
     fit = [fitted_order(errs[:, k]) for k in range(3)]
     msg = (
-        f"case {name} {lab} {scheme}: dx = L/{NS}\n"
+        f"case {name} {lab} {scheme}: dx = L/{ns}\n"
         f"  L1(h) = {errs[:, 0]}\n  L1(r) = {errs[:, 1]}\n  front = {errs[:, 2]}\n"
         f"  fitted orders h, r, front = {np.round(fit, 2)}"
     )
@@ -64,16 +86,31 @@ def test_upwind_first_order_on_continuous_front(lab):
     assert fit[0] >= 0.9 and fit[1] >= 0.9, msg
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="case (i): the jump front of t < t1 is smeared over ~sqrt(dx t) cells "
-    "and the front cell over-deposits near t1; h converges at order 0.5-0.75 only "
-    "(docs/method.md, 'What is not first order')",
-)
+@pytest.mark.parametrize(("name", "lab"), sorted(CHAR_MIN))
+def test_characteristic_scheme_is_first_order(name, lab):
+    """The default scheme: r moves one cell per step, so a jump front stays sharp and
+    no smeared rolling grains deposit ahead of it; every error is first order."""
+    errs, fit, msg = _study(name, lab, "characteristic", NS_CHAR)
+    print(msg)
+    for k, what in enumerate(("h", "r", "front")):
+        assert fit[k] >= CHAR_MIN[(name, lab)][k], f"order of {what} too low\n{msg}"
+    assert np.all(np.diff(errs, axis=0) < 0.0), msg
+
+
 @pytest.mark.parametrize("lab", sorted(V_US))
-def test_case_i_first_order_target(lab):
-    _, fit, msg = _study("i", lab, "muscl")
-    assert fit[0] >= 0.9, msg
+def test_characteristic_beats_muscl_in_case_i_at_equal_work(lab):
+    """Case (i) at t_8: the sharp front on dx/2 beats MUSCL's smeared one on dx, for
+    no more work (MUSCL takes two stages per step and a step set by max(v, v_u))."""
+    eh_c, er_c, _, sol_c = errors("i", V_US[lab], 80, "characteristic")
+    eh_m, er_m, _, sol_m = errors("i", V_US[lab], 40, "muscl")
+    work_c = sol_c.stats["cell_updates"]
+    work_m = 2 * sol_m.stats["cell_updates"]
+    msg = (
+        f"{lab}: characteristic L/80 {eh_c:.2e}/{er_c:.2e} (work {work_c}), "
+        f"muscl L/40 {eh_m:.2e}/{er_m:.2e} (work {work_m})"
+    )
+    assert work_c <= 1.2 * work_m, msg
+    assert eh_c < eh_m, msg
 
 
 @pytest.mark.parametrize(
@@ -111,7 +148,7 @@ def _event_errors(name, lab, kinds_front, ns=NS):
     want_w = sorted({e.t for e in evs if e.kind is EventKind.BREAK_REACHES_WALL})
     out = []
     for n in ns:
-        sol = solve(p, t, t_eval=[t], dx=length / n, scheme="muscl", n_record=2001)
+        sol = solve(p, t, t_eval=[t], dx=length / n, n_record=2001)
         fk = [e.t for e in sol.events if e.kind is EventKind.FRONT_KINK]
         wk = [e.t for e in sol.events if e.kind is EventKind.WALL_KINK]
         out.append((_match(fk, want_f), _match(wk, want_w)))

@@ -22,7 +22,10 @@ P = hf.Problem()
         ({"cfl": 0.8, "scheme": "muscl"}, r"cfl = 0\.8.*0 < cfl <= 0\.5"),
         ({"cfl": 0.0}, r"cfl = 0\.0"),
         ({"cfl": -0.1}, r"cfl = -0\.1"),
-        ({"scheme": "weno"}, r"scheme = 'weno'; allowed: 'upwind', 'muscl'"),
+        (
+            {"scheme": "weno"},
+            r"scheme = 'weno'; allowed: 'characteristic', 'upwind', 'muscl'",
+        ),
         ({"n_record": 2}, r"n_record = 2"),
         ({"backend": "gpu"}, r"backend = 'gpu'"),
         ({"inflow": 3.0}, r"inflow = 3\.0; a callable"),

@@ -58,6 +58,39 @@ def test_advance_matches_twin(order):
         np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-14)
 
 
+@pytest.mark.parametrize("n", [1, 2, 3, 7, 200])
+@pytest.mark.parametrize(
+    ("frac", "nu_u", "k"),
+    [(1.0, 0.5, 1), (1.0, 1.0, 2), (1.0, 10 / 3, 1), (0.37, 2.2, 3)],
+)
+def test_char_step_matches_twin(n, frac, nu_u, k):
+    for trial in range(5):
+        r, h = _random_state(n)
+        r_in = RNG.uniform(0, 0.3)
+        out_k = [np.empty(n) for _ in range(3)]
+        out_r = [np.empty(n) for _ in range(3)]
+        K.char_step(r, h, r_in, frac, nu_u, 0.01, k, *out_k)
+        R.char_step(r, h, r_in, frac, nu_u, 0.01, k, *out_r)
+        for a, b in zip(out_k[:2], out_r[:2], strict=True):
+            np.testing.assert_allclose(a, b, rtol=1e-13, atol=1e-15, err_msg=f"{trial}")
+            assert np.all(a >= 0.0)
+        # Only the faces move grains: the inflow in, cell 0's share out.
+        before = r.sum() + h.sum() + frac * (r_in - r[0])
+        assert out_k[0].sum() + out_k[1].sum() == pytest.approx(before, rel=1e-13)
+
+
+def test_char_advance_matches_twin():
+    n = 300
+    r, h = _random_state(n)
+    r_in = RNG.uniform(0.0, 0.2, 25)
+    state_k = (r.copy(), h.copy())
+    state_r = (r.copy(), h.copy())
+    K.char_advance(*state_k, r_in, 10 / 3, 0.02, 1, *[np.empty(n) for _ in range(3)])
+    R.char_advance(*state_r, r_in, 10 / 3, 0.02, 1, *[np.empty(n) for _ in range(3)])
+    for a, b in zip(state_k, state_r, strict=True):
+        np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-14)
+
+
 def test_settle_is_shared_and_exact():
     # The one exchange rule: same function object behind both paths.
     assert R.settle is getattr(K.settle, "py_func", K.settle)
@@ -85,6 +118,7 @@ def test_twins_without_jit():
         "-p",
         "no:cacheprovider",
         f"{here}::test_advance_matches_twin",
+        f"{here}::test_char_advance_matches_twin",
         f"{here}::test_settle_is_shared_and_exact",
     ]
     res = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=300)

@@ -48,19 +48,22 @@ __all__ = [
     "OutputSpec",
     "SolverSpec",
     "apply_overrides",
+    "check_field",
+    "config_fields",
     "default_config",
     "default_config_text",
     "from_dict",
     "load_config",
     "loads_config",
     "parse_override",
+    "set_field",
     "to_dict",
     "to_toml",
 ]
 
 CASES = ("empty", "linear", "critical")
 METHODS = ("grid", "exact")
-SCHEMES = ("muscl", "upwind")
+SCHEMES = ("characteristic", "upwind", "muscl")
 
 
 class ConfigError(ValueError):
@@ -80,18 +83,18 @@ class SolverSpec:
         Finite volumes, or the exact event-driven solver.
     dx : float or None
         Cell width of the grid method [L], > 0; None: the solver's default (the
-        layer width over 40).
+        layer width over 80 for the characteristic scheme).
     cfl : float or None
         Courant number max(v, v_u) dt / dx of the grid method [-], in (0, 1]
         ((0, 0.5] for "muscl"); None: the solver's default.
-    scheme : {"muscl", "upwind"}
-        Reconstruction of the grid method.
+    scheme : {"characteristic", "upwind", "muscl"}
+        Scheme of the grid method (see ``docs/method.md``).
     """
 
     method: str = "grid"
     dx: float | None = None
     cfl: float | None = None
-    scheme: str = "muscl"
+    scheme: str = "characteristic"
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
@@ -109,6 +112,11 @@ class SolverSpec:
                 + ", ".join(map(repr, SCHEMES))
             )
         top = 0.5 if self.scheme == "muscl" else 1.0
+        if self.scheme == "characteristic" and self.cfl is not None:
+            raise ValueError(
+                f"SolverSpec.cfl = {self.cfl!r}; scheme 'characteristic' takes no cfl "
+                "(its step is dx/v); remove cfl or choose 'upwind' or 'muscl'"
+            )
         if self.cfl is not None and not (_is_num(self.cfl) and 0 < self.cfl <= top):
             raise ValueError(
                 f"SolverSpec.cfl = {self.cfl!r}; it must be in (0, {top}] for "
@@ -401,6 +409,53 @@ def apply_overrides(data: Mapping[str, Any], overrides: Sequence[str]) -> dict:
     return out
 
 
+# ------------------------------------------------------------------ dotted fields
+
+
+def config_fields(data: Mapping[str, Any]) -> dict[str, str]:
+    """The dotted fields ``table.key`` a config document may set, with their types.
+
+    For ``[inflow]`` and ``[initial]`` the keys are those of the document's ``kind``
+    (plus ``kind`` itself). Types: ``"float"``, ``"floats"`` (a list of numbers),
+    ``"str"``, ``"int"`` and ``"float?"`` (a number, or absent).
+    """
+    out: dict[str, str] = {}
+    for name in TABLES:
+        if name in ("inflow", "initial"):
+            kinds = _INFLOW_KINDS if name == "inflow" else _INITIAL_KINDS
+            table = data.get(name, {})
+            kind = table.get("kind") if isinstance(table, Mapping) else None
+            out[f"{name}.kind"] = "str"
+            if kind in kinds:
+                out.update({f"{name}.{k}": t for k, t in kinds[kind][1].items()})
+        else:
+            out.update({f"{name}.{k}": t for k, t in _PLAIN[name][1].items()})
+    return out
+
+
+def check_field(path: str, value: Any, kind: str) -> Any:
+    """``value`` converted to the type ``kind`` of the dotted field ``path``.
+
+    Raises
+    ------
+    ConfigError
+        One line naming the field, if the value has the wrong type.
+    """
+    table, _, key = path.partition(".")
+    return _check_type(table, key, value, kind)
+
+
+def set_field(data: Mapping[str, Any], path: str, value: Any) -> dict:
+    """A copy of the parsed document with the dotted field ``table.key`` set."""
+    table, _, key = path.partition(".")
+    out = {k: dict(v) if isinstance(v, Mapping) else v for k, v in data.items()}
+    sub = out.setdefault(table, {})
+    if not isinstance(sub, dict):
+        raise ConfigError(f"[{table}] must be a table")
+    sub[key] = value
+    return out
+
+
 # --------------------------------------------------------------------------- files
 
 
@@ -480,7 +535,7 @@ _COMMENTS = {
     ("solver", "method"): '"grid" (finite volumes) | "exact" (event-driven)',
     ("solver", "dx"): "grid: cell width [L], > 0",
     ("solver", "cfl"): "grid: Courant number, (0, 1] upwind, (0, 0.5] muscl",
-    ("solver", "scheme"): 'grid: "muscl" (2nd order) | "upwind" (1st order)',
+    ("solver", "scheme"): 'grid: "characteristic" (default) | "upwind" | "muscl"',
     ("output", "t_end"): "final time [T], > 0",
     ("output", "times"): "instants of the profile figure [T]; [] = five even",
     ("output", "n_eval"): "evenly spaced output times kept in solution.nc",
@@ -488,8 +543,11 @@ _COMMENTS = {
 
 
 _OPTIONAL = {
-    ("solver", "dx"): ("0.005", "grid: cell width [L]; default: layer width / 40"),
-    ("solver", "cfl"): ("0.4", "grid: Courant number; default: the solver's"),
+    ("solver", "dx"): ("0.005", "grid: cell width [L]; default: layer width / 80"),
+    ("solver", "cfl"): (
+        "0.4",
+        "upwind/muscl only: Courant number; default: the solver's",
+    ),
 }
 
 

@@ -29,6 +29,8 @@ from numba import njit
 
 __all__ = [
     "advance",
+    "char_advance",
+    "char_step",
     "muscl_stage",
     "settle",
     "upwind_stage",
@@ -203,3 +205,81 @@ def advance(r, h, r_in, nu, nu_u, theta_dx, order, r1, h1, r2, h2):
         for i in range(n):
             r[i] = 0.5 * (r[i] + r2[i])
             h[i] = 0.5 * (h[i] + h2[i])
+
+
+@njit(cache=True)
+def char_step(r, h, r_in, frac, nu_u, theta_dx, k, r_out, h_out, tmp):
+    """One step of the characteristic scheme, of length ``frac`` dx / v.
+
+    ::
+
+        r:  cell i takes (1 - frac) r[i] + frac r[i+1]   (downhill, v; the ghost N
+            holds r_in). With frac = 1 this is the exact shift along the r
+            characteristics: a jump front stays one face wide for ever.
+        h:  in k sub-steps of s = nu_u frac / k cells, h at the foot of its uphill
+            characteristic, x_i - s dx (linear interpolation between the two cells
+            around it; cells left of the grid hold h[0]), plus the source
+            v_u theta_f dt / k, Eq. (e1):  h_t + v_u h_x = v_u theta_f.
+
+    The change of h is the exchange; :func:`settle` applies it only where grains
+    roll and limits it to the grains present, one sub-step at a time against what is
+    left of r. The driver picks k so that s is never a whole number of cells: two
+    exact shifts would split the grid into two interleaved sublattices that never
+    exchange information (an odd-even staircase in h and a noisy r).
+
+    Parameters
+    ----------
+    r, h : ndarray, shape (N,)
+        Cell averages at the start of the step [L].
+    r_in : float
+        Mean inflow thickness r0 over the step [L].
+    frac : float
+        v dt / dx, in (0, 1]; 1 except for the last, partial step before an output.
+    nu_u : float
+        v_u dx / (v dx) = v_u / v: cells climbed by h per full step.
+    theta_dx : float
+        theta_f dx [L].
+    k : int
+        Number of h sub-steps (>= 1).
+    r_out, h_out, tmp : ndarray, shape (N,)
+        Outputs and a work array (may not alias the inputs).
+    """
+    n = r.shape[0]
+    for i in range(n):
+        r_right = r[i + 1] if i + 1 < n else r_in
+        r_out[i] = r[i] + frac * (r_right - r[i])
+        h_out[i] = h[i]
+    s = nu_u * frac / k
+    m = int(np.floor(s))
+    w = s - m  # the foot lies between cells i - m - 1 (weight w) and i - m
+    src = s * theta_dx
+    for _ in range(k):
+        for i in range(n):
+            tmp[i] = h_out[i]
+        for i in range(n):
+            j = i - m
+            a = tmp[j] if j >= 0 else tmp[0]
+            b = tmp[j - 1] if j - 1 >= 0 else tmp[0]
+            ex = tmp[i] - ((1.0 - w) * a + w * b + src)
+            r_out[i], h_out[i] = settle(r_out[i], tmp[i], ex)
+
+
+@njit(cache=True)
+def char_advance(r, h, r_in, nu_u, theta_dx, k, r1, h1, tmp):
+    """Advance ``r``, ``h`` in place by ``len(r_in)`` full characteristic steps.
+
+    Each step has frac = 1 (dt = dx / v); ``r_in[n]`` is the mean of r0 over step
+    n [L]. See :func:`char_step` for the stencil.
+    """
+    n = r.shape[0]
+    odd = False
+    for st in range(r_in.shape[0]):
+        if odd:
+            char_step(r1, h1, r_in[st], 1.0, nu_u, theta_dx, k, r, h, tmp)
+        else:
+            char_step(r, h, r_in[st], 1.0, nu_u, theta_dx, k, r1, h1, tmp)
+        odd = not odd
+    if odd:
+        for i in range(n):
+            r[i] = r1[i]
+            h[i] = h1[i]

@@ -15,7 +15,14 @@ import numpy as np
 
 from ._kernels import settle as _settle_jit
 
-__all__ = ["advance", "muscl_stage", "settle", "upwind_stage"]
+__all__ = [
+    "advance",
+    "char_advance",
+    "char_step",
+    "muscl_stage",
+    "settle",
+    "upwind_stage",
+]
 
 #: The very function the kernels compile, called on arrays.
 settle = getattr(_settle_jit, "py_func", _settle_jit)
@@ -68,3 +75,27 @@ def advance(r, h, r_in, nu, nu_u, theta_dx, order, r1, h1, r2, h2) -> None:
             muscl_stage(r1, h1, value, nu, nu_u, theta_dx, r2, h2)
             r[:] = 0.5 * (r + r2)
             h[:] = 0.5 * (h + h2)
+
+
+def char_step(r, h, r_in, frac, nu_u, theta_dx, k, r_out, h_out, tmp) -> None:
+    """Twin of :func:`heapflow.grid._kernels.char_step`."""
+    r_star = r + frac * (np.append(r[1:], r_in) - r)
+    hh = h.copy()
+    s = nu_u * frac / k
+    m = int(np.floor(s))
+    w = s - m
+    idx = np.arange(r.size) - m
+    for _ in range(k):
+        a = hh[np.maximum(idx, 0)]
+        b = hh[np.maximum(idx - 1, 0)]
+        ex = hh - ((1.0 - w) * a + w * b + s * theta_dx)
+        r_star, hh = settle(r_star, hh, ex)
+    r_out[:], h_out[:] = r_star, hh
+    tmp[:] = hh
+
+
+def char_advance(r, h, r_in, nu_u, theta_dx, k, r1, h1, tmp) -> None:
+    """Twin of :func:`heapflow.grid._kernels.char_advance`."""
+    for value in r_in:
+        char_step(r, h, value, 1.0, nu_u, theta_dx, k, r1, h1, tmp)
+        r[:], h[:] = r1, h1

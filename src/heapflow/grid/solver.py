@@ -24,8 +24,10 @@ from ..solution import Solution
 
 __all__ = ["SCHEMES", "solve_grid"]
 
-#: scheme name -> (spatial order, largest stable cfl, default cfl)
+#: scheme name -> (spatial order, largest stable cfl, default cfl). The
+#: "characteristic" scheme has no cfl: its step is dx / v (order 0 marks it).
 SCHEMES: dict[str, tuple[int, float, float]] = {
+    "characteristic": (0, 1.0, 1.0),
     "upwind": (1, 1.0, 0.9),
     "muscl": (2, 0.5, 0.5),
 }
@@ -161,7 +163,7 @@ def solve_grid(
     t_eval=None,
     *,
     dx: float | None = None,
-    scheme: str = "muscl",
+    scheme: str = "characteristic",
     cfl: float | None = None,
     inflow: Callable[[np.ndarray], np.ndarray] | None = None,
     n_record: int = 2001,
@@ -179,14 +181,19 @@ def solve_grid(
         Sorted output times [T] in [0, t_end]; default 101 equally spaced times.
     dx : float, optional
         Cell width [L], > 0. Default: the layer width L = (v + v_u) r0 / (v_u
-        theta_f) (Eq. e8, with r0 the mean inflow) over 40, and at most 1/200 of the
-        expected extent of the pile.
-    scheme : {"muscl", "upwind"}
+        theta_f) (Eq. e8, with r0 the mean inflow) over 80 ("characteristic") or 40
+        (the others), and at most 1/400 (1/200) of the expected extent of the pile.
+    scheme : {"characteristic", "upwind", "muscl"}
+        ``"characteristic"`` (default): r moves exactly one cell per step (dt =
+        dx / v) and h follows its uphill characteristic by linear interpolation;
+        first order everywhere, fronts included (``docs/method.md``).
         ``"upwind"``: first order, forward Euler. ``"muscl"``: MC-limited
-        reconstruction of r, clipped limited slope of h, SSP-RK2.
+        reconstruction of r, clipped limited slope of h, SSP-RK2; both smear a jump
+        front, which costs accuracy after t1 in case (i).
     cfl : float, optional
         max(v, v_u) dt / dx; in (0, 1] for "upwind" (default 0.9), (0, 0.5] for
-        "muscl" (default 0.5, the bound for r >= 0 within each stage).
+        "muscl" (default 0.5, the bound for r >= 0 within each stage). Not used by
+        "characteristic" (only None or 1 are accepted there).
     inflow : callable, optional
         r0(t) [L] as a Python function of t [T], replacing ``problem.inflow`` (the
         Problem dataclass holds only the parameter inflows). NaN or negative values
@@ -220,6 +227,12 @@ def solve_grid(
             f"scheme = {scheme!r}; allowed: {', '.join(map(repr, SCHEMES))}"
         )
     order, cfl_max, cfl_default = SCHEMES[scheme]
+    if order == 0 and cfl is not None and cfl != 1.0:
+        raise ValueError(
+            f"cfl = {cfl!r}; scheme 'characteristic' takes no cfl (its step is dx/v, "
+            "v dt/dx = 1 exactly); leave cfl unset or choose scheme 'upwind' or "
+            "'muscl'"
+        )
     if cfl is None:
         cfl = cfl_default
     cfl = _check_positive("cfl", cfl, f"scheme {scheme!r} needs 0 < cfl <= {cfl_max}")
@@ -254,9 +267,12 @@ def solve_grid(
     extent0 = _initial_extent(problem)
     length = _domain_length(problem, t_end, poured_guess, extent0)
     if dx is None:
-        guesses = [length / 200.0] if length > 0 else []
+        # The characteristic scheme's step is dx / v, several times longer than
+        # the Courant-limited ones: twice the resolution for about the same work.
+        per = 80.0 if order == 0 else 40.0
+        guesses = [length / (5.0 * per)] if length > 0 else []
         if r_scale > 0.0:
-            guesses.append(layer_width(mat, r_scale) / 40.0)
+            guesses.append(layer_width(mat, r_scale) / per)
         dx = min(guesses) if guesses else 1.0
     else:
         dx = _check_positive("dx", dx, "the cell width must be finite and > 0")
@@ -271,7 +287,7 @@ def solve_grid(
     mass0 = float(h.sum() * dx)
     work = [np.empty(n_cells) for _ in range(4)]
 
-    dt_max = cfl * dx / max(v, vu)
+    dt_max = cfl * dx / max(v, vu) if order > 0 else dx / v
     stops = np.unique(np.concatenate((te, np.linspace(0.0, t_end, n_record))))
     out_r, out_h, out_n = [], [], []
     rec_t, rec_front, rec_wall = [], [], []
@@ -294,7 +310,64 @@ def solve_grid(
     record(t_now)
     if 0.0 in te_set:
         output(t_now)
-    for t_next in stops[stops > 0.0]:
+    if order == 0:
+        # The characteristic march: full steps of dx / v only; an output or record
+        # time inside a step gets a partial step on a copy, so the march itself never
+        # takes a step with v dt / dx < 1 (which would smear a jump front).
+        k_full = char_substeps(vu / v)
+        t_step, n_done = 0.0, 0
+        live_r, live_h = r, h
+        for t_next in stops[stops > 0.0]:
+            n_full = math.floor((t_next - t_step) / dt_max * (1.0 + 1e-12))
+            reach = v * (t_next - t_step) / dx + 1 + _GUARD
+            first = np.flatnonzero((live_r + live_h) > 0.0)
+            lead = int(first[0]) if first.size else live_r.size
+            if lead < reach:
+                add = max(live_r.size, math.ceil(reach - lead) + _GUARD)
+                live_r = np.concatenate((np.zeros(add), live_r))
+                live_h = np.concatenate((np.zeros(add), live_h))
+                work = [np.empty(live_r.size) for _ in range(4)]
+                grown += 1
+            if n_full > 0:
+                edges = t_step + dt_max * np.arange(n_full + 1)
+                r_in = _inflow_means(problem, inflow, edges)
+                kernels.char_advance(
+                    live_r, live_h, r_in, vu / v, th * dx, k_full, *work[:3]
+                )
+                poured += v * dt_max * float(r_in.sum())
+                n_done += n_full
+                total_steps += n_full
+                t_step = float(edges[-1])
+            rest = t_next - t_step
+            if rest > 1e-12 * dt_max:
+                frac = v * rest / dx
+                r_in1 = _inflow_means(problem, inflow, np.array([t_step, t_next]))
+                r_out, h_out = np.empty(live_r.size), np.empty(live_r.size)
+                kernels.char_step(
+                    live_r,
+                    live_h,
+                    float(r_in1[0]),
+                    frac,
+                    vu / v,
+                    th * dx,
+                    char_substeps(frac * vu / v),
+                    r_out,
+                    h_out,
+                    work[2],
+                )
+                r, h = r_out, h_out
+                extra = v * rest * float(r_in1[0])
+            else:
+                r, h = live_r, live_h
+                extra = 0.0
+            t_now = float(t_next)
+            poured += extra
+            record(t_now)
+            if t_now in te_set:
+                output(t_now)
+            poured -= extra
+        r, h = live_r, live_h
+    for t_next in stops[stops > 0.0] if order > 0 else ():
         n_steps = max(1, math.ceil((t_next - t_now) / dt_max * (1.0 - 1e-12)))
         dt = (t_next - t_now) / n_steps
         # Grow the grid (to the left) if the foot could reach the end this chunk:
@@ -374,6 +447,24 @@ def solve_grid(
         message=f"grid solver ({scheme}) reached t_end = {t_end!r}",
         stats=stats,
     )
+
+
+def char_substeps(nu_u: float) -> int:
+    """Sub-steps k for h's characteristic shift of ``nu_u`` cells per step.
+
+    A shift by a whole number of cells in both fields (r moves exactly one cell)
+    would split the grid into two interleaved sublattices that never exchange
+    information: an odd-even staircase in h and a noisy r. So s = nu_u / k is kept
+    away from whole numbers; below 0.8 of a cell one sub-step always mixes
+    neighbours.
+    """
+    if nu_u < 0.8:
+        return 1
+    for k in range(1, 9):
+        f = (nu_u / k) % 1.0
+        if 0.2 <= f <= 0.8:
+            return k
+    return 1
 
 
 def _centres(n: int, dx: float) -> np.ndarray:

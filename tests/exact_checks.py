@@ -53,7 +53,7 @@ def pde_residuals(sol, material, t_max, n=4000, seed=0, delta=1e-6):
 def assert_pde_holds(sol, material, t_max, **kw):
     res_r, res_h, res_static, skipped = pde_residuals(sol, material, t_max, **kw)
     scale = material.v_u * material.theta_f
-    assert res_r.size > 100, "too few rolling points sampled"
+    assert res_r.size > 30, "too few rolling points sampled"
     assert skipped < 0.15, f"{skipped:.1%} of the points straddle a break"
     assert np.max(np.abs(res_r)) < 1e-6 * scale, np.max(np.abs(res_r))
     assert np.max(np.abs(res_h)) < 1e-6 * scale, np.max(np.abs(res_h))

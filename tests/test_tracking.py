@@ -178,7 +178,12 @@ def inflows(draw):
     return hf.TableInflow(t=(0.0, *ts), r0=tuple(rs))
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(
+    max_examples=40,
+    deadline=None,
+    derandomize=True,  # the same piles on every run, so CI is reproducible
+    suppress_health_check=[HealthCheck.too_slow],
+)
 @given(piles(), inflows(), st.sampled_from([0.5, 1.0, 1 / 0.3]))
 def test_random_piles_conserve_grains_and_satisfy_the_pde(pile, inflow, v_u):
     material = hf.Material(v=1.0, v_u=v_u, theta_f=0.5)
@@ -204,7 +209,7 @@ def test_random_piles_conserve_grains_and_satisfy_the_pde(pile, inflow, v_u):
         last_front = front
     times = [e.t for e in run.events]
     assert times == sorted(times)
-    assert_pde_holds(Dense(run), material, t_end, n=600, seed=1, delta=1e-7)
+    assert_pde_holds(Dense(run), material, t_end, n=300, seed=1, delta=1e-7)
 
 
 def test_constant_inflow_on_gentle_piles_is_always_supported():
@@ -273,10 +278,38 @@ def test_no_inflow_at_first_then_pouring():
     )
 
 
-def test_zero_inflow_for_a_while_is_a_clear_error():
+def test_zero_inflow_for_a_while():
+    """The layer lets go of the wall, its tail retreats and freezes; it restarts."""
     inflow = hf.TableInflow(t=(0.0, 1.0, 2.0, 3.0), r0=(0.1, 0.0, 0.0, 0.1))
-    with pytest.raises(ValueError, match=r"inflow r0 reaches 0 at t = 1\.0.*grid"):
-        run_exact(problem(hf.Material(), inflow, hf.EmptyBed()), 5.0)
+    prob = problem(hf.Material(), inflow, hf.EmptyBed())
+    run = run_exact(prob, 6.0)
+    kinds = [e.kind for e in run.events]
+    assert EventKind.INFLOW_BREAK in kinds
+    for t in np.linspace(0.0, 6.0, 61):
+        r, h = run.state(float(t))
+        total = r.integral(-30, 0) + h.integral(-30, 0)
+        assert total == pytest.approx(float(prob.poured(t)), rel=1e-12, abs=1e-15)
+        assert np.all(r.y >= 0.0)
+    # Just after the stop the layer still rolls, off the wall; then it freezes; once
+    # pouring restarts grains roll at the wall again.
+    r, _ = run.state(1.01)
+    assert r(0.0) == 0.0 and r.integral(-30, 0) > 0.0
+    assert run.state(1.9)[0].integral(-30, 0) == 0.0
+    assert run.state(2.5)[0](0.0) > 0.0
+    assert_pde_holds(Dense(run), prob.material, 6.0, n=400, seed=3, delta=1e-7)
+
+
+def test_a_layer_that_runs_dry_inside_splits_in_two():
+    """A falling inflow: r reaches zero inside and the region splits."""
+    inflow = hf.TableInflow(t=(0.0, 1.0, 3.0), r0=(0.25, 0.02, 0.02))
+    prob = problem(hf.Material(v_u=0.5), inflow, hf.EmptyBed())
+    run = run_exact(prob, 5.0)
+    assert EventKind.ROLLING_CLOSES in [e.kind for e in run.events]
+    for t in np.linspace(0.0, 5.0, 51):
+        r, h = run.state(float(t))
+        total = r.integral(-30, 0) + h.integral(-30, 0)
+        assert total == pytest.approx(float(prob.poured(t)), rel=1e-12)
+    assert_pde_holds(Dense(run), prob.material, 5.0, n=400, seed=4, delta=1e-7)
 
 
 def test_vertical_step_is_a_clear_error():

@@ -3,14 +3,16 @@
 Between two events every node of the state moves at a constant speed and every field
 is linear in (x, t) on its segment (see :mod:`heapflow.tracking.state`), so the next
 event is the earliest of a few closed-form times: two nodes meet, a node reaches the
-wall, the edge reaches a break of the static pile, the jump at the front vanishes, an
-inflow break enters. At an event the structure is rebuilt locally and the march goes
-on. The front conditions used at the edge are derived in ``docs/method.md``.
+wall, an edge reaches a break of the static pile, the jump at the front vanishes, r
+reaches zero inside a rolling region (which then splits in two), an inflow break
+enters. At an event the structure is rebuilt locally and the march goes on. The front
+conditions at the edges are derived in ``docs/method.md``.
 
-Supported: one rolling region attached to the wall, with any static pile downhill of
-it (the pile may be steeper than critical: erosion), any inflow with r0(t) > 0 after
-pouring starts. Unsupported situations raise a ValueError that names them: the rolling
-layer splitting inside the pile, the inflow stopping, a pile with a vertical step.
+Supported: any number of rolling regions over any static pile (the pile may be
+steeper than critical: erosion), regions that split where the layer runs dry while
+depositing, the inflow stopping and starting again. Unsupported situations raise a
+ValueError that names them: a rolling layer that runs dry while eroding, two rolling
+regions that meet, a pile with a vertical step.
 """
 
 from __future__ import annotations
@@ -18,27 +20,27 @@ from __future__ import annotations
 import bisect
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from ..events import Event, EventKind
 from ..params import ConstantInflow, LinearInflow, Problem, TableInflow
 from ..profiles import PiecewiseLinear
-from .state import Edge, Lin, Node, Segment, Static, rolling_h, rolling_q
+from .state import Edge, Lin, Node, Region, Segment, Static, rolling_h, rolling_q
 
 __all__ = ["ExactRun", "run_exact", "solve_exact"]
+
+_UNSUPPORTED = "which the exact solver does not support yet (use method='grid')"
 
 
 @dataclass(frozen=True, slots=True)
 class _Snapshot:
-    """The state on [t_start, t_end): all positions move linearly inside."""
+    """The state on [t_start, next event): all positions move linearly inside."""
 
     t_start: float
     static: Static
-    edge: Edge | None
-    segments: tuple[Segment, ...]
-    nodes: tuple[Node, ...]
+    regions: tuple[Region, ...]
 
 
 class ExactRun:
@@ -65,9 +67,8 @@ class ExactRun:
         self.starts: list[float] = []
         self.events: list[Event] = []
         self._stopped_once = False
-        self._run(Static(tuple(xs), tuple(hs), 0.0))
+        self._run(Static(tuple(xs), tuple(hs)))
 
-    # ------------------------------------------------------------ inflow data
     def _inflow_piece(self, t: float) -> tuple[float, float]:
         """(r0(t), dr0/dt) on the inflow piece that starts at t [L, L/T]."""
         inflow = self.inflow
@@ -101,15 +102,39 @@ class ExactRun:
         dq0 = dr0 + self.k * h.st  # d/dt of q(0, t)
         return rolling_q(value, dq0 / self.v + self.a, 0.0, t, self.v, self.a)
 
-    def _born_h(self, static: Static, x: float, t: float, c: float) -> Lin:
+    def _static_value(self, static: Static, regions, x: float, t: float) -> float:
+        """Static h at x, including the pieces edges are freezing right now."""
+        for reg in regions:
+            for e in (reg.lower, reg.upper):
+                piece = e.frozen(t) if e is not None else None
+                if piece is not None and piece[0] <= x <= piece[2]:
+                    return e.h0 + e.freeze * (x - e.x0)
+        return static.value(x)
+
+    def _static_slope_left(self, static: Static, regions, x: float, t: float) -> float:
+        """Slope of the static pile just downhill of x [-], frozen pieces included."""
+        tol = 1e-12 * self.scale_x
+        for reg in regions:
+            u = reg.upper
+            if u is not None and u.freeze is not None and abs(u.x(t) - x) <= tol:
+                return u.freeze  # the tail of the region below starts right here
+            for e in (reg.lower, reg.upper):
+                piece = e.frozen(t) if e is not None else None
+                if piece is not None and piece[0] < x <= piece[2] + tol:
+                    return e.freeze
+        # An edge sits on a node of the static pile (written there at each event):
+        # take the piece that ends at that node, whatever the round-off in x.
+        near = [xs for xs in static.x if abs(xs - x) <= tol]
+        return static.slope_left_of(min(near) if near else x)
+
+    def _born_h(self, hs_value: float, hs_slope: float, x: float, t: float, c: float):
         """The h piece born at an edge moving downhill at speed c [L/T].
 
         h is continuous at the edge and obeys Eq. (e1) behind it, so
         h_x = (v_u theta_f + c h_s') / (v_u + c); c = v behind a jump front (Eq. e3).
         """
-        hs = static.slope_left_of(x)
-        slope = (self.vu * self.th + c * hs) / (self.vu + c)
-        return rolling_h(static.value(x), slope, x, t, self.vu, self.th)
+        slope = (self.vu * self.th + c * hs_slope) / (self.vu + c)
+        return rolling_h(hs_value, slope, x, t, self.vu, self.th)
 
     def _advancing_speed(self, q_x: float, hs: float) -> float | None:
         """Speed c in (0, v] of a jumpless front with q slope q_x ahead of a static
@@ -147,128 +172,151 @@ class ExactRun:
         return min(max(good), v) if good else None
 
     # ------------------------------------------------------------------- march
+    # ------------------------------------------------------------------- march
     def _run(self, static: Static) -> None:
         t = 0.0
-        edge: Edge | None = None
-        segs: list[Segment] = []
-        nodes: list[Node] = []
+        regions: list[Region] = []
         while True:
-            if edge is None:
-                edge, segs, nodes = self._maybe_start(static, t)
+            regions = self._maybe_start(static, regions, t)
             if len(self.snapshots) > self.max_events:
                 raise ValueError(
                     f"method='exact': more than max_events = {self.max_events} events "
                     f"before t = {t!r}; raise max_events or shorten t_end"
                 )
-            self._record(t, static, edge, segs, nodes)
-            t_next, what = self._next_event(t, static, edge, segs, nodes)
+            self._record(t, static, regions)
+            t_next, what = self._next_event(t, static, regions)
             if t_next >= self.t_end:
                 break
             if what is not None:
                 raise ValueError(what)
             # Positions grow like sqrt(t): the tolerance follows the pile's extent.
-            extent = max(self.scale_x, -self._foot(t_next, static, edge, segs))
-            tol_x = 1e-12 * extent
+            extent = max(self.scale_x, -self._foot(t_next, static, regions))
+            tol = 1e-12 * extent
             if t_next <= t:
-                # No progress in floating point: the gap was below round-off.
-                tol_x = 1e-9 * extent
+                tol = 1e-9 * extent  # no progress in floating point: below round-off
             t = t_next
-            if edge is not None:  # else nothing rolls yet: wait for the inflow
-                static, edge, segs, nodes = self._handle(
-                    t, static, edge, segs, nodes, tol_x
-                )
+            static, regions = self._handle(t, static, regions, tol)
 
-    def _maybe_start(self, static: Static, t: float):
+    def _attached(self, regions) -> bool:
+        return bool(regions) and regions[-1].upper is None
+
+    def _maybe_start(self, static: Static, regions, t: float):
+        """A new rolling region at the wall when grains are poured and none is there."""
+        if self._attached(regions):
+            return regions
         r0, dr0 = self._inflow_piece(t)
         if r0 <= 0.0 and dr0 <= 0.0:
-            return None, [], []
+            return regions
+        hv = self._static_value(static, regions, 0.0, t)
+        hs = self._static_slope_left(static, regions, 0.0, t)
         if r0 > 0.0:
-            h = self._born_h(static, 0.0, t, self.v)
-            edge = Edge(0.0, t, -self.v, "jump")
+            h = self._born_h(hv, hs, 0.0, t, self.v)
+            edge = Edge(0.0, t, -self.v, "jump", hv)
         else:
-            c = self._start_speed(static.slope_left_of(0.0), dr0)
+            c = self._start_speed(hs, dr0)
             if c is None:
                 raise ValueError(
                     f"method='exact': no jumpless front can leave the wall at t = {t!r}"
                 )
-            h = self._born_h(static, 0.0, t, c)
-            edge = Edge(0.0, t, -c, "advancing")
+            h = self._born_h(hv, hs, 0.0, t, c)
+            edge = Edge(0.0, t, -c, "advancing", hv)
         if t > 0.0:
             self.events.append(Event(t=t, x=0.0, kind=EventKind.INFLOW_BREAK))
-        return edge, [Segment(h, self._wall_q(h, t))], []
+        seg = Segment(h, self._wall_q(h, t))
+        return [*regions, Region(edge, (seg,), ())]
 
-    def _record(self, t, static, edge, segs, nodes) -> None:
-        self.snapshots.append(_Snapshot(t, static, edge, tuple(segs), tuple(nodes)))
+    def _record(self, t, static, regions) -> None:
+        self.snapshots.append(_Snapshot(t, static, tuple(regions)))
         self.starts.append(t)
 
     def _r_at(self, seg: Segment, x: float, t: float) -> float:
         return seg.q.at(x, t) - self.k * seg.h.at(x, t)
 
-    def _next_event(self, t, static, edge, segs, nodes):
+    def _dr_along(self, seg: Segment, speed: float) -> float:
+        """d/dt of r at a point moving at ``speed`` inside ``seg`` [L/T]."""
+        return (seg.q.st + speed * seg.q.sx) - self.k * (seg.h.st + speed * seg.h.sx)
+
+    def _bounds(self, reg: Region, t: float):
+        """Positions and speeds from the lower edge to the upper end of a region."""
+        pos = [reg.lower.x(t)] + [n.x(t) for n in reg.nodes]
+        spd = [reg.lower.speed] + [n.speed for n in reg.nodes]
+        if reg.upper is None:
+            pos.append(0.0)
+            spd.append(0.0)
+        else:
+            pos.append(reg.upper.x(t))
+            spd.append(reg.upper.speed)
+        return pos, spd
+
+    def _next_event(self, t, static, regions):
         """Earliest event time after t, and an error message if that event is one
         the solver cannot continue through."""
         best, what = self.t_end, None
-        t_in = self._next_inflow_break(t)
-        best = min(best, t_in)
+        best = min(best, self._next_inflow_break(t))
         r0, dr0 = self._inflow_piece(t)
-        if edge is not None and (dr0 < 0.0 or (r0 <= 0.0 and dr0 <= 0.0)):
-            t_zero = t + r0 / -dr0 if dr0 < 0.0 else t
-            if t_zero <= best:
-                best, what = (
-                    t_zero,
-                    (
-                        f"method='exact': the inflow r0 reaches 0 at t = {t_zero!r}; "
-                        "a pause of the inflow detaches the rolling layer from the "
-                        "wall, which the exact solver does not support yet "
-                        "(use method='grid')"
-                    ),
-                )
-        if edge is None or what is not None:
-            return best, what
-        # Boundaries from the edge to the wall, with their positions and speeds.
-        pos = [edge.x(t)] + [n.x(t) for n in nodes] + [0.0]
-        spd = [edge.speed] + [n.speed for n in nodes] + [0.0]
-        for i in range(len(pos) - 1):
-            ds = spd[i] - spd[i + 1]
-            if ds > 1e-12 * (self.v + self.vu):
-                tc = t + max(pos[i + 1] - pos[i], 0.0) / ds
+        if self._attached(regions) and dr0 < 0.0:
+            best = min(best, t + r0 / -dr0)  # the inflow stops: the layer detaches
+        vs = 1e-12 * (self.v + self.vu)
+        flat_pos, flat_spd = [], []
+        for j, reg in enumerate(regions):
+            pos, spd = self._bounds(reg, t)
+            flat_pos.append(pos)
+            flat_spd.append(spd)
+            for i in range(len(pos) - 1):
+                ds = spd[i] - spd[i + 1]
+                if ds > vs:
+                    best = min(best, t + max(pos[i + 1] - pos[i], 0.0) / ds)
+            lo = reg.lower
+            xe = pos[0]
+            if lo.speed < 0.0:
+                # The tail of the region below retreats faster than v, so every
+                # static node from its current position up is one this edge can reach
+                # (the one at the tail itself starts the piece the tail is freezing).
+                tol_x = 1e-12 * self.scale_x
+                floor = regions[j - 1].upper.x(t) - tol_x if j > 0 else -np.inf
+                ahead = [x for x in static.x if floor <= x < xe - tol_x]
+                if ahead:
+                    best = min(best, t + (ahead[-1] - xe) / lo.speed)
+            if lo.mode == "jump":
+                seg = reg.segments[0]
+                dj = self._dr_along(seg, lo.speed)
+                if dj < 0.0:
+                    best = min(best, t + self._r_at(seg, xe, t) / -dj)
+            # r at interior nodes is linear in t: where it reaches zero the region
+            # splits in two.
+            r_nodes = [
+                self._r_at(reg.segments[i], n.x(t), t) for i, n in enumerate(reg.nodes)
+            ]
+            r_floor = 1e-12 * max([abs(r) for r in r_nodes] + [1e-300])
+            for i, n in enumerate(reg.nodes):
+                seg = reg.segments[i]
+                x = n.x(t)
+                r = r_nodes[i]
+                dr = self._dr_along(seg, n.speed)
+                # r already at round-off zero is not a new event (a flat stretch, or
+                # a split handled at this very instant).
+                if dr < 0.0 and r > r_floor:
+                    tz = t + r / -dr
+                    if tz < best * (1 - 1e-12):
+                        best, what = tz, None
+                        if seg.h.sx > self.th * (1 + 1e-9):
+                            what = (
+                                "method='exact': the rolling layer runs dry inside the "
+                                f"pile at t = {tz!r}, x = {x + n.speed * (tz - t)!r} "
+                                "where it erodes (h_x > theta_f), " + _UNSUPPORTED
+                            )
+        # Two regions meeting (the upper end of one, the lower edge of the next).
+        for j in range(len(regions) - 1):
+            u, lo = regions[j].upper, regions[j + 1].lower
+            ds = u.speed - lo.speed
+            if ds > vs:
+                tc = t + max(lo.x(t) - u.x(t), 0.0) / ds
                 if tc < best:
-                    best, what = tc, None
-        xe = pos[0]
-        if edge.speed < 0.0:
-            ahead = [x for x in static.x if x < xe - 1e-12 * self.scale_x]
-            if ahead:
-                ts = t + (ahead[-1] - xe) / edge.speed
-                if ts < best:
-                    best, what = ts, None
-        if edge.mode == "jump":
-            seg = segs[0]
-            jump = self._r_at(seg, xe, t)
-            dj = (seg.q.st + edge.speed * seg.q.sx) - self.k * (
-                seg.h.st + edge.speed * seg.h.sx
-            )
-            if dj < 0.0:
-                tj = t + jump / -dj
-                if tj < best:
-                    best, what = tj, None
-        # r at interior nodes is linear in t: a zero would split the rolling layer.
-        for i, n in enumerate(nodes):
-            seg = segs[i]
-            x = n.x(t)
-            r = self._r_at(seg, x, t)
-            dr = (seg.q.st + n.speed * seg.q.sx) - self.k * (
-                seg.h.st + n.speed * seg.h.sx
-            )
-            if dr < 0.0 and r > 0.0:
-                tz = t + r / -dr
-                if tz < best * (1 - 1e-12):
                     best, what = (
-                        tz,
+                        tc,
                         (
-                            "method='exact': the rolling layer vanishes inside the "
-                            f"pile at t = {tz!r}, x = {x + n.speed * (tz - t)!r} and "
-                            "would split into separate rolling regions, which the "
-                            "exact solver does not support yet (use method='grid')"
+                            f"method='exact': two rolling regions meet at t = {tc!r}, "
+                            + _UNSUPPORTED
                         ),
                     )
         return best, what
@@ -290,82 +338,129 @@ class ExactRun:
             Segment(left.h, right.q)
         ]
 
-    def _handle(self, t, static, edge, segs, nodes, tol):
+    def _settle_static(self, static: Static, regions, t: float) -> Static:
+        """Write the frozen pieces in; keep static nodes only outside the regions."""
+        for reg in regions:
+            for e in (reg.lower, reg.upper):
+                piece = e.frozen(t) if e is not None else None
+                if piece is not None and piece[2] > piece[0]:
+                    static = static.with_piece(*piece)
+        for reg in regions:
+            xl = reg.lower.x(t)
+            xu = 0.0 if reg.upper is None else reg.upper.x(t)
+            ends = [(xl, static.value(xl))]
+            if reg.upper is not None:  # under a region at the wall nothing is static
+                ends.append((xu, static.value(xu)))
+            pts = [
+                (x, h)
+                for x, h in zip(static.x, static.h, strict=True)
+                if x < xl or x > xu
+            ]
+            pts = sorted([*pts, *ends])
+            static = Static(tuple(p[0] for p in pts), tuple(p[1] for p in pts))
+        return static
+
+    def _handle(self, t, static, regions, tol):
         events = self.events
-        tol_v = tol
-        foot_before = self._foot(t, static, edge, segs)
-        # The edge is the foot during the interval that ends now iff it was at its
-        # start (edge.x0 is its position then): the foot cannot change in between.
-        was_foot = self._edge_is_foot(static, edge, edge.t0)
-        speed_before = edge.speed if was_foot else 0.0
-        old_edge_mode = edge.mode
-        xe = edge.x(t)
-        # 1. The edge reached a break of the static pile ahead.
-        reached_static = False
-        if edge.speed < 0.0:
-            # edge.x0 is where the edge was at the previous event.
-            hits = [xs for xs in static.x if abs(xs - xe) <= tol and xs < edge.x0 - tol]
-            if hits:
-                reached_static = True
-                xe = hits[0]  # snap onto the break, so no sliver is left
-        edge = Edge(xe, t, edge.speed, edge.mode)
-        # 2. Nodes that reached the wall leave the rolling region.
-        while nodes and nodes[-1].x(t) >= -tol and nodes[-1].speed > 0.0:
-            nodes.pop()
-            segs.pop()
-            events.append(Event(t=t, x=0.0, kind=EventKind.BREAK_REACHES_WALL))
-        # 3. Collisions: remove vanished segments, classify the new junctions.
-        changed = True
-        while changed:
-            changed = False
-            pos = [edge.x(t)] + [n.x(t) for n in nodes] + [0.0]
-            spd = [edge.speed] + [n.speed for n in nodes] + [0.0]
-            for i in range(len(segs)):
-                gap = pos[i + 1] - pos[i]
-                if gap <= tol and spd[i] > spd[i + 1] - 1e-12 * (self.v + self.vu):
-                    if len(segs) == 1:
-                        break  # the only segment; the wall or the edge handles it
-                    if i == 0:
-                        # The edge overtakes (or is overtaken by) its first node.
-                        node = nodes.pop(0)
-                        segs.pop(0)
-                        if node.kind == "q":
-                            kind = (
-                                EventKind.BREAK_REACHES_FRONT
-                                if self._edge_is_foot(static, edge, t)
-                                else EventKind.BREAK_REACHES_EDGE
-                            )
-                            events.append(Event(t=t, x=edge.x(t), kind=kind))
-                    elif i == len(segs) - 1:
-                        nodes.pop()
-                        segs.pop()
-                    else:
-                        x = 0.5 * (pos[i] + pos[i + 1])
-                        new_nodes, mid = self._classify(
-                            segs[i - 1], segs[i + 1], x, t, tol_v
-                        )
-                        nodes[i - 1 : i + 1] = new_nodes
-                        segs[i - 1 : i + 2] = [segs[i - 1], *mid, segs[i + 1]]
-                        if not new_nodes:
-                            segs.pop(i)  # identical neighbours merge
-                    changed = True
-                    break
-        # 4. The edge: jump, advancing, receding or still.
-        static, edge, segs, nodes = self._rebuild_edge(
-            t, static, edge, segs, nodes, tol
+        foot_before = self._foot(t, static, regions)
+        was_foot = bool(regions) and self._edge_is_foot(
+            static, regions, regions[0].lower.t0
         )
-        # 5. The wall: q must follow r0(t) + k h(0, t).
-        wall = segs[-1]
-        q_new = self._wall_q(wall.h, t)
-        if not wall.q.same_as(q_new, 0.0, t, tol_v):
-            segs.append(Segment(wall.h, q_new))
-            nodes.append(Node(0.0, t, -self.v, "q"))
-            if abs(t - self._next_inflow_break(t - 1e-9 * (1 + t))) <= 1e-12 * (1 + t):
-                events.append(Event(t=t, x=0.0, kind=EventKind.INFLOW_BREAK))
-        # 6. The foot: did it stop or restart?
-        speed_after = self._foot_speed(static, edge, segs, t)
-        if old_edge_mode == "jump" and edge.mode != "jump":
-            events.append(Event(t=t, x=edge.x(t), kind=EventKind.JUMP_VANISHES))
+        speed_before = regions[0].lower.speed if was_foot else 0.0
+        old_mode = regions[0].lower.mode if regions else None
+        # 1. Lower edges that reached a break of the static pile ahead (before the
+        # frozen pieces are written in, which puts a node at every edge).
+        snap = []
+        for reg in regions:
+            lo = reg.lower
+            xe = lo.x(t)
+            hits = []
+            if lo.speed < 0.0:
+                hits = [x for x in static.x if abs(x - xe) <= tol and x < lo.x0 - tol]
+            snap.append(hits[0] if hits else None)  # snap onto the break: no sliver
+        reached = [x is not None for x in snap]
+        static = self._settle_static(static, regions, t)
+        work = []
+        for reg, xs in zip(regions, snap, strict=True):
+            xl = reg.lower.x(t) if xs is None else xs
+            lo = Edge(xl, t, reg.lower.speed, reg.lower.mode, static.value(xl))
+            up = reg.upper
+            if up is not None:
+                xu = up.x(t)
+                up = Edge(xu, t, up.speed, up.mode, static.value(xu))
+            work.append([lo, list(reg.segments), list(reg.nodes), up])
+        # 2. Nodes that reached the wall leave the region attached to it.
+        if work and work[-1][3] is None:
+            segs, nodes = work[-1][1], work[-1][2]
+            while nodes and nodes[-1].x(t) >= -tol and nodes[-1].speed > 0.0:
+                nodes.pop()
+                segs.pop()
+                events.append(Event(t=t, x=0.0, kind=EventKind.BREAK_REACHES_WALL))
+        # 3. Collisions inside each region; a region whose edges meet is gone.
+        alive = []
+        for w in work:
+            if self._collide(w, t, tol, static, work):
+                alive.append(w)
+            else:
+                static = self._freeze_region(static, w, t)
+                events.append(Event(t=t, x=w[0].x(t), kind=EventKind.ROLLING_CLOSES))
+        work = alive
+        # 4. A region that no longer carries any grains freezes where it is; one
+        # whose r reached zero at an interior minimum splits in two.
+        split = []
+        for w in work:
+            if w[3] is not None and self._drained(w, t):
+                static = self._freeze_region(static, w, t)
+                events.append(Event(t=t, x=w[0].x(t), kind=EventKind.ROLLING_CLOSES))
+                continue
+            split.extend(self._split(w, t, tol))
+        work = split
+        # 5. The inflow stopped: the top region lets go of the wall.
+        r0, dr0 = self._inflow_piece(t)
+        if work and work[-1][3] is None and r0 <= 1e-14 and dr0 <= 0.0:
+            work[-1][3] = Edge(0.0, t, 0.0, "tail", work[-1][1][-1].h.at(0.0, t))
+        # 6. The edges: each tail first (the lower edge above it may start on it).
+        regs: list[Region] = []
+        for w in work:
+            if w[3] is not None:
+                w[3] = self._rebuild_tail(w, t)
+        frozen_view = [Region(w[0], tuple(w[1]), tuple(w[2]), w[3]) for w in work]
+        for j, w in enumerate(work):
+            below = frozen_view[:j]
+            self._rebuild_lower(w, t, static, below, tol)
+            regs.append(Region(w[0], tuple(w[1]), tuple(w[2]), w[3]))
+        # 7. The wall: q must follow r0(t) + k h(0, t).
+        if regs and regs[-1].upper is None:
+            reg = regs[-1]
+            wall = reg.segments[-1]
+            q_new = self._wall_q(wall.h, t)
+            if not wall.q.same_as(q_new, 0.0, t, tol):
+                regs[-1] = replace(
+                    reg,
+                    segments=(*reg.segments, Segment(wall.h, q_new)),
+                    nodes=(*reg.nodes, Node(0.0, t, -self.v, "q")),
+                )
+                if abs(t - self._next_inflow_break(t - 1e-9 * (1 + t))) <= 1e-12 * (
+                    1 + t
+                ):
+                    events.append(Event(t=t, x=0.0, kind=EventKind.INFLOW_BREAK))
+        # Never return a state that Eq. (e1) forbids: r < 0 anywhere would mean an
+        # event was missed, and the answer would be silently wrong.
+        for reg in regs:
+            bounds = [reg.lower.x(t)] + [n.x(t) for n in reg.nodes]
+            for seg, x in zip(reg.segments, bounds, strict=True):
+                if self._r_at(seg, x, t) < -1e-9 * (1.0 + abs(seg.q.at(x, t))):
+                    raise ValueError(
+                        f"method='exact': internal inconsistency at t = {t!r}, "
+                        f"x = {x!r} (r < 0); please report this case and use "
+                        "method='grid'"
+                    )
+        # 8. The foot: did it stop or restart?
+        speed_after = self._foot_speed(static, regs, t)
+        if old_mode == "jump" and regs and regs[0].lower.mode != "jump":
+            events.append(
+                Event(t=t, x=regs[0].lower.x(t), kind=EventKind.JUMP_VANISHES)
+            )
         if speed_before < 0.0 and speed_after >= 0.0:
             events.append(Event(t=t, x=foot_before, kind=EventKind.FRONT_STOPS))
             self._stopped_once = True
@@ -376,49 +471,188 @@ class ExactRun:
                 else EventKind.FRONT_REACHES_PILE_BREAK
             )
             events.append(Event(t=t, x=foot_before, kind=kind))
-        elif reached_static and speed_after < 0.0:
-            if static.slope_left_of(edge.x(t)) > self.th:
-                events.append(Event(t=t, x=edge.x(t), kind=EventKind.EROSION_STARTS))
-            elif self._edge_is_foot(static, edge, t):
-                events.append(
-                    Event(t=t, x=edge.x(t), kind=EventKind.FRONT_REACHES_PILE_BREAK)
-                )
-        return static, edge, segs, nodes
+        elif regs and reached[0] and speed_after < 0.0:
+            xe = regs[0].lower.x(t)
+            if self._static_slope_left(static, [], xe, t) > self.th:
+                events.append(Event(t=t, x=xe, kind=EventKind.EROSION_STARTS))
+            elif self._edge_is_foot(static, regs, t):
+                events.append(Event(t=t, x=xe, kind=EventKind.FRONT_REACHES_PILE_BREAK))
+        return static, regs
 
-    def _rebuild_edge(self, t, static, edge, segs, nodes, tol):
-        xe = edge.x(t)
+    def _collide(self, w, t, tol, static, work) -> bool:
+        """Remove vanished segments of one region; False if the region vanished."""
+        events = self.events
+        vs = 1e-12 * (self.v + self.vu)
+        changed = True
+        while changed:
+            changed = False
+            lo, segs, nodes, up = w
+            pos = [lo.x(t)] + [n.x(t) for n in nodes] + [0.0 if up is None else up.x(t)]
+            spd = (
+                [lo.speed]
+                + [n.speed for n in nodes]
+                + [0.0 if up is None else up.speed]
+            )
+            for i in range(len(segs)):
+                gap = pos[i + 1] - pos[i]
+                if gap > tol or spd[i] <= spd[i + 1] - vs:
+                    continue
+                if len(segs) == 1:
+                    if up is not None:
+                        return False  # lower and upper edge met: the region is gone
+                    break  # the only segment at the wall; the edge handles it
+                if i == 0:
+                    node = nodes.pop(0)
+                    segs.pop(0)
+                    if node.kind == "q":
+                        regions = [
+                            Region(x[0], tuple(x[1]), tuple(x[2]), x[3]) for x in work
+                        ]
+                        kind = (
+                            EventKind.BREAK_REACHES_FRONT
+                            if self._edge_is_foot(static, regions, t) and w is work[0]
+                            else EventKind.BREAK_REACHES_EDGE
+                        )
+                        events.append(Event(t=t, x=lo.x(t), kind=kind))
+                elif i == len(segs) - 1:
+                    nodes.pop()
+                    segs.pop()
+                else:
+                    x = 0.5 * (pos[i] + pos[i + 1])
+                    new_nodes, mid = self._classify(segs[i - 1], segs[i + 1], x, t, tol)
+                    nodes[i - 1 : i + 1] = new_nodes
+                    segs[i - 1 : i + 2] = [segs[i - 1], *mid, segs[i + 1]]
+                    if not new_nodes:
+                        segs.pop(i)  # identical neighbours merge
+                changed = True
+                break
+        return True
+
+    def _drained(self, w, t) -> bool:
+        """True if r is zero (to round-off) everywhere in the region."""
+        lo, segs, nodes, up = w
+        xs = [lo.x(t)] + [n.x(t) for n in nodes] + [up.x(t)]
+        vals = [self._r_at(segs[0], xs[0], t)]
+        vals += [self._r_at(segs[i], xs[i + 1], t) for i in range(len(nodes))]
+        vals.append(self._r_at(segs[-1], xs[-1], t))
+        scale = (
+            max(abs(sg.q.at(x, t)) for sg, x in zip(segs, xs, strict=False)) + 1e-300
+        )
+        return max(vals) <= 1e-10 * scale
+
+    def _freeze_region(self, static: Static, w, t) -> Static:
+        """Write the static h of a region that stops rolling into the static pile."""
+        lo, segs, nodes, up = w
+        xs = [lo.x(t)] + [n.x(t) for n in nodes] + [0.0 if up is None else up.x(t)]
+        for i, seg in enumerate(segs):
+            a, b = xs[i], max(xs[i + 1], xs[i])
+            if b > a:
+                static = static.with_piece(a, seg.h.at(a, t), b, seg.h.at(b, t))
+        return static
+
+    def _split(self, w, t, tol):
+        """Split a region where r has just reached zero at an interior node.
+
+        Only a true minimum splits: r ~ 0 at the node and r > 0 inside the segments on
+        both sides (a segment that carries no grains at all is left alone).
+        """
+        lo, segs, nodes, up = w
+        if not nodes:
+            return [w]
+        bounds = [lo.x(t)] + [n.x(t) for n in nodes] + [0.0 if up is None else up.x(t)]
+        scale = (
+            max(
+                abs(self._r_at(sg, 0.5 * (bounds[i] + bounds[i + 1]), t))
+                for i, sg in enumerate(segs)
+            )
+            + 1e-300
+        )
+        i = 0
+        while i < len(nodes):
+            # Nodes that sit together (an h and a q break just parted) form one
+            # junction; look at the segments on either side of the group.
+            j = i
+            while j + 1 < len(nodes) and bounds[j + 2] - bounds[i + 1] <= tol:
+                j += 1
+            x = bounds[i + 1]
+            mid_l = 0.5 * (bounds[i] + x)
+            mid_r = 0.5 * (bounds[j + 1] + bounds[j + 2])
+            if (
+                abs(self._r_at(segs[i], x, t)) <= 1e-10 * scale
+                and self._r_at(segs[i], mid_l, t) > 1e-8 * scale
+                and self._r_at(segs[j + 1], mid_r, t) > 1e-8 * scale
+            ):
+                self.events.append(Event(t=t, x=x, kind=EventKind.ROLLING_CLOSES))
+                tail = Edge(x, t, 0.0, "tail", segs[i].h.at(x, t))
+                left = [lo, segs[: i + 1], nodes[:i], tail]
+                right = [
+                    Edge(x, t, 0.0, "advancing", segs[j + 1].h.at(x, t)),
+                    segs[j + 1 :],
+                    nodes[j + 1 :],
+                    up,
+                ]
+                return [left, *self._split(right, t, tol)]
+            i = j + 1
+        return [w]
+
+    def _rebuild_tail(self, w, t) -> Edge:
+        """The upper end of a region that no longer reaches the wall.
+
+        With r = 0 there, r_t + s r_x = 0 and r_t = v r_x + v_u (h_x - theta_f) give
+        s = -v - v_u (h_x - theta_f) / r_x; where the grains deposit (h_x < theta_f,
+        r_x < 0) the tail retreats downhill faster than v and both fields come from
+        inside the layer, so that speed is consistent. It freezes what it leaves with
+        the slope h_x + v_u (theta_f - h_x) / s.
+        """
+        up = w[3]
+        seg = w[1][-1]
+        xu = up.x(t)
+        hx = seg.h.sx
+        r_x = seg.q.sx - self.k * hx
+        if hx > self.th * (1 + 1e-9):
+            raise ValueError(
+                f"method='exact': the upper end of a rolling layer at t = {t!r}, "
+                f"x = {xu!r} lies where it erodes (h_x > theta_f), " + _UNSUPPORTED
+            )
+        if r_x >= -1e-14 * (1.0 + abs(seg.q.sx)):
+            raise ValueError(
+                f"method='exact': at t = {t!r}, x = {xu!r} the rolling layer ends "
+                "uphill with a flat r = 0 stretch, " + _UNSUPPORTED
+            )
+        s = -self.v - self.vu * (hx - self.th) / r_x
+        freeze = hx + self.vu * (self.th - hx) / s
+        return Edge(xu, t, s, "tail", seg.h.at(xu, t), freeze)
+
+    def _rebuild_lower(self, w, t, static, below, tol) -> None:
+        lo, segs = w[0], w[1]
+        xe = lo.x(t)
         first = segs[0]
+        hv = self._static_value(static, below, xe, t)
+        hs = self._static_slope_left(static, below, xe, t)
         jump = self._r_at(first, xe, t)
-        if edge.mode == "jump" and jump > 1e-12 * max(1.0, abs(first.q.at(xe, t))):
-            static = static.truncated(xe)
-            h_new = self._born_h(static, xe, t, self.v)
-            edge = Edge(xe, t, -self.v, "jump")
-            return self._prepend(t, static, edge, segs, nodes, h_new, tol)
-        # A jumpless edge: r = 0 there.
-        if edge.mode == "receding":
-            static = static.truncated(xe)  # close the frozen stretch at xe
-        elif edge.speed < 0.0 or edge.mode == "jump":
-            static = static.truncated(xe)
-        hs = static.slope_left_of(xe)
+        if lo.mode == "jump" and jump > 1e-12 * max(1.0, abs(first.q.at(xe, t))):
+            w[0] = Edge(xe, t, -self.v, "jump", hv)
+            self._prepend(w, t, self._born_h(hv, hs, xe, t, self.v), tol)
+            return
         if hs > self.th * (1 + 1e-12):
             # Ahead the pile is steeper than critical: no jumpless front can enter it
             # ((v - c) r_x = v_u (theta_f - h_x) < 0 would need r_x < 0). The grains go
             # over the brink as a jump front at speed v whose jump grows from zero at
             # the rate v_u (h_x - theta_f) of the erosion it feeds.
-            h_new = self._born_h(static, xe, t, self.v)
-            edge = Edge(xe, t, -self.v, "jump")
-            return self._prepend(t, static, edge, segs, nodes, h_new, tol)
+            w[0] = Edge(xe, t, -self.v, "jump", hv)
+            self._prepend(w, t, self._born_h(hv, hs, xe, t, self.v), tol)
+            return
         c = self._advancing_speed(first.q.sx, hs)
         if c is not None:
-            h_new = self._born_h(static, xe, t, c)
-            edge = Edge(xe, t, -c, "advancing")
-            return self._prepend(t, static, edge, segs, nodes, h_new, tol)
+            w[0] = Edge(xe, t, -c, "advancing", hv)
+            self._prepend(w, t, self._born_h(hv, hs, xe, t, c), tol)
+            return
         # No front can advance: the edge climbs, freezing what it leaves (or stays).
         r_x = first.q.sx - self.k * first.h.sx
         if r_x <= 1e-14 * (1.0 + abs(first.q.sx)):
             raise ValueError(
-                f"method='exact': at t = {t!r}, x = {xe!r} the rolling layer ends with "
-                "a flat r = 0 stretch; this degenerate front is not supported"
+                f"method='exact': at t = {t!r}, x = {xe!r} the rolling layer ends "
+                "downhill with a flat r = 0 stretch, " + _UNSUPPORTED
             )
         speed = -self.v + self.vu * (self.th - first.h.sx) / r_x
         if speed < -1e-9 * self.v:
@@ -426,40 +660,77 @@ class ExactRun:
                 f"method='exact': inconsistent front at t = {t!r}, x = {xe!r} "
                 f"(speed {speed!r}); please report this case"
             )
+        h_here = first.h.at(xe, t)
         if speed <= 1e-12 * self.v:
-            return static, Edge(xe, t, 0.0, "still"), segs, nodes
+            w[0] = Edge(xe, t, 0.0, "still", h_here)
+            return
         # Behind an edge climbing at speed s the frozen slope is
-        # h_x + v_u (theta_f - h_x) / s
-        # (theta_f when s = v_u, the critical step of case (ii)).
+        # h_x + v_u (theta_f - h_x) / s (theta_f when s = v_u: the critical step
+        # of case (ii)).
         frozen = first.h.sx + self.vu * (self.th - first.h.sx) / speed
-        static = static.truncated(xe, tail=frozen)
-        return static, Edge(xe, t, speed, "receding"), segs, nodes
+        w[0] = Edge(xe, t, speed, "receding", h_here, frozen)
 
-    def _prepend(self, t, static, edge, segs, nodes, h_new: Lin, tol):
-        xe = edge.x(t)
-        first = segs[0]
+    def _prepend(self, w, t, h_new: Lin, tol) -> None:
+        xe = w[0].x(t)
+        first = w[1][0]
         if first.h.same_as(h_new, xe, t, tol):
-            return static, edge, segs, nodes
-        segs.insert(0, Segment(h_new, first.q))
-        nodes.insert(0, Node(xe, t, self.vu, "h"))
-        return static, edge, segs, nodes
+            return
+        w[1].insert(0, Segment(h_new, first.q))
+        w[2].insert(0, Node(xe, t, self.vu, "h"))
 
     # -------------------------------------------------------------- the foot
-    def _edge_is_foot(self, static: Static, edge: Edge, t: float) -> bool:
-        foot = static.foot(1e-14)
-        return foot is None or foot >= edge.x(t) - 1e-12 * self.scale_x
+    def _static_points(self, static, regions, a: float, b: float, t: float):
+        """(x, h) of the static pile on [a, b], frozen pieces included, sorted."""
+        pieces = []
+        for reg in regions:
+            for e in (reg.lower, reg.upper):
+                piece = e.frozen(t) if e is not None else None
+                if piece is not None:
+                    pieces.append(piece)
+        pts = []
+        for x, h in zip(static.x, static.h, strict=True):
+            if a < x < b and not any(p[0] < x < p[2] for p in pieces):
+                pts.append((x, h))
+        for p in pieces:
+            for x, h in ((p[0], p[1]), (p[2], p[3])):
+                if a <= x <= b:
+                    pts.append((x, h))
+        for x in (a, b):
+            if np.isfinite(x):
+                pts.append((x, self._static_value(static, regions, x, t)))
+        pts.sort()
+        out = []
+        for p in pts:
+            if not out or p[0] > out[-1][0]:
+                out.append(p)
+        return out
 
-    def _foot(self, t, static, edge, segs) -> float:
-        foot = static.foot(1e-14)
-        if edge is None:
-            return 0.0 if foot is None else min(foot, 0.0)
-        xe = edge.x(t)
+    def _static_foot(self, static, regions, t, below: float) -> float | None:
+        pts = self._static_points(static, regions, -np.inf, below, t)
+        for i, (x, h) in enumerate(pts):
+            if h > 1e-14:
+                return pts[i - 1][0] if i > 0 else x
+        return None
+
+    def _edge_is_foot(self, static, regions, t) -> bool:
+        if not regions:
+            return False
+        xe = regions[0].lower.x(t)
+        foot = self._static_foot(static, regions, t, xe)
+        return foot is None or foot >= xe - 1e-12 * self.scale_x
+
+    def _foot(self, t, static, regions) -> float:
+        if not regions:
+            foot = self._static_foot(static, regions, t, 0.0)
+            return 0.0 if foot is None else foot
+        xe = regions[0].lower.x(t)
+        foot = self._static_foot(static, regions, t, xe)
         return xe if foot is None else min(foot, xe)
 
-    def _foot_speed(self, static, edge, segs, t) -> float:
-        if edge is None:
+    def _foot_speed(self, static, regions, t) -> float:
+        if not regions:
             return 0.0
-        return edge.speed if self._edge_is_foot(static, edge, t) else 0.0
+        return regions[0].lower.speed if self._edge_is_foot(static, regions, t) else 0.0
 
     # ---------------------------------------------------------------- output
     def _snapshot_at(self, t: float) -> _Snapshot:
@@ -469,29 +740,43 @@ class ExactRun:
     def front(self, t: float) -> float:
         """Foot of the pile at time t [L]."""
         s = self._snapshot_at(t)
-        return self._foot(t, s.static, s.edge, s.segments)
+        return self._foot(t, s.static, s.regions)
 
     def state(self, t: float) -> tuple[PiecewiseLinear, PiecewiseLinear]:
         """The exact (r, h) at time t as piecewise-linear profiles."""
         s = self._snapshot_at(t)
-        st = s.static
-        if s.edge is None:
-            xs = list(st.x) + ([0.0] if st.x[-1] < 0.0 else [])
-            hs = [st.value(x) for x in xs]
-            return PiecewiseLinear(xs, [0.0] * len(xs)), PiecewiseLinear(xs, hs)
-        xe = s.edge.x(t)
-        # (x, r left limit, r right limit, h); h is continuous.
-        pts = [(x, 0.0, 0.0, st.value(x)) for x in st.x if x < xe]
-        bounds = [xe] + [min(max(n.x(t), xe), 0.0) for n in s.nodes] + [0.0]
-        r_left = 0.0
-        for i, seg in enumerate(s.segments):
-            a, b = bounds[i], max(bounds[i + 1], bounds[i])
-            ra = max(self._r_at(seg, a, t), 0.0)
-            h_a = st.value(a) if i == 0 else seg.h.at(a, t)
-            pts.append((a, r_left, ra, h_a))
-            r_left = max(self._r_at(seg, b, t), 0.0)
-        pts.append((0.0, r_left, r_left, s.segments[-1].h.at(0.0, t)))
-        # Merge points at one x: the first left limit, the last right limit.
+        st, regions = s.static, s.regions
+        pts = []  # (x, r left limit, r right limit, h); h is continuous
+        left = -np.inf
+        for reg in regions:
+            xl = reg.lower.x(t)
+            pts += [
+                (x, 0.0, 0.0, h)
+                for x, h in self._static_points(st, regions, left, xl, t)
+                if x < xl
+            ]
+            xu = 0.0 if reg.upper is None else reg.upper.x(t)
+            bounds = [xl] + [min(max(n.x(t), xl), xu) for n in reg.nodes] + [xu]
+            r_left = 0.0
+            for i, seg in enumerate(reg.segments):
+                a, b = bounds[i], max(bounds[i + 1], bounds[i])
+                ra = max(self._r_at(seg, a, t), 0.0)
+                h_a = (
+                    self._static_value(st, regions, a, t) if i == 0 else seg.h.at(a, t)
+                )
+                pts.append((a, r_left, ra, h_a))
+                r_left = max(self._r_at(seg, b, t), 0.0)
+            end_r = r_left if reg.upper is None else 0.0
+            pts.append((xu, r_left, end_r, reg.segments[-1].h.at(xu, t)))
+            left = xu
+        if left < 0.0:
+            pts += [
+                (x, 0.0, 0.0, h)
+                for x, h in self._static_points(st, regions, left, 0.0, t)
+                if x > left
+            ]
+        if not pts:
+            pts = [(0.0, 0.0, 0.0, st.value(0.0))]
         merged = [list(pts[0])]
         for p in pts[1:]:
             if p[0] == merged[-1][0]:

@@ -90,64 +90,97 @@ class Segment:
 
 @dataclass(frozen=True, slots=True)
 class Edge:
-    """Where the rolling region meets the static pile on its left.
+    """A boundary of a rolling region with the static pile.
 
-    mode: "jump" (r jumps from 0; moves at -v), "advancing" (r = 0, moves downhill),
-    "receding" (r = 0, moves uphill, freezing grains behind it) or "still".
+    A lower edge has the static pile downhill of it; mode "jump" (r jumps from 0;
+    moves at -v), "advancing" (r = 0, moves downhill), "receding" (r = 0, climbs,
+    freezing grains behind it) or "still". An upper edge (mode "tail") has the static
+    pile uphill of it: the upper end of a rolling layer that no longer reaches the
+    wall, retreating downhill and freezing grains behind it.
+
+    ``freeze`` is the slope of the static piece the edge has been laying down since
+    (x0, t0), where the static height was ``h0``; None if it freezes nothing.
     """
 
     x0: float
     t0: float
     speed: float
     mode: str
+    h0: float = 0.0
+    freeze: float | None = None
 
     def x(self, t: float) -> float:
         return self.x0 + self.speed * (t - self.t0)
 
+    def frozen(self, t: float) -> tuple[float, float, float, float] | None:
+        """(x_a, h_a, x_b, h_b): the static piece frozen so far, sorted in x."""
+        if self.freeze is None or self.speed == 0.0:
+            return None
+        xb = self.x(t)
+        hb = self.h0 + self.freeze * (xb - self.x0)
+        if xb >= self.x0:
+            return self.x0, self.h0, xb, hb
+        return xb, hb, self.x0, self.h0
+
+
+@dataclass(frozen=True, slots=True)
+class Region:
+    """One rolling region: lower edge, segments, nodes, and its upper end.
+
+    ``upper`` is None when the region reaches the wall (x = 0).
+    """
+
+    lower: Edge
+    segments: tuple[Segment, ...]
+    nodes: tuple[Node, ...]
+    upper: Edge | None = None
+
 
 @dataclass(frozen=True, slots=True)
 class Static:
-    """The static pile, h(x) piecewise linear on nodes, then a straight tail.
+    """The static pile, h(x) piecewise linear on nodes (constant beyond them).
 
-    The tail starts at the last node with slope ``tail``: it is the stretch that a
-    receding edge freezes while it climbs (0 when nothing is being frozen).
+    Under a rolling region the nodes are stale and never read; a piece that an edge
+    is freezing right now lives in that edge (:attr:`Edge.freeze`) until the next
+    event, when :meth:`with_piece` writes it in.
     """
 
     x: tuple[float, ...]
     h: tuple[float, ...]
-    tail: float = 0.0
 
     def value(self, xq: float) -> float:
+        """Static height at ``xq`` [L]: the bare bed (0) downhill of the first node.
+
+        The pile is continuous and starts from h = 0, and nodes are only ever removed
+        under a rolling region, so the first node is always at bed level or on the
+        foot of what lies downhill of every region.
+        """
         xs, hs = self.x, self.h
         if xq >= xs[-1]:
-            return hs[-1] + self.tail * (xq - xs[-1])
-        if xq <= xs[0]:
-            return hs[0]
+            return hs[-1]
+        if xq < xs[0]:
+            return 0.0
         return float(np.interp(xq, xs, hs))
 
     def slope_left_of(self, xq: float) -> float:
         """Slope of the static piece just downhill of ``xq`` [-]."""
         xs, hs = self.x, self.h
-        if xq > xs[-1]:
-            return self.tail
-        i = int(np.searchsorted(xs, xq, side="left"))  # xs[i-1] < xq <= xs[i]
-        if i == 0:
+        if xq > xs[-1] or xq <= xs[0]:
             return 0.0
+        i = int(np.searchsorted(xs, xq, side="left"))  # xs[i-1] < xq <= xs[i]
         return (hs[i] - hs[i - 1]) / (xs[i] - xs[i - 1])
 
-    def truncated(self, xq: float, tail: float = 0.0) -> Static:
-        """Nodes downhill of ``xq``, then a node at ``xq``, then the given tail."""
-        hq = self.value(xq)
-        keep = [(x, h) for x, h in zip(self.x, self.h, strict=True) if x < xq]
-        xs = (*tuple(p[0] for p in keep), xq)
-        hs = (*tuple(p[1] for p in keep), hq)
-        return Static(xs, hs, tail)
+    def with_piece(self, xa: float, ha: float, xb: float, hb: float) -> Static:
+        """The profile with the straight piece (xa, ha)-(xb, hb) written in."""
+        keep = [(x, h) for x, h in zip(self.x, self.h, strict=True) if x < xa or x > xb]
+        pts = sorted([*keep, (xa, ha), (xb, hb)])
+        return Static(tuple(p[0] for p in pts), tuple(p[1] for p in pts))
 
-    def foot(self, tol: float) -> float | None:
-        """Leftmost x where h > 0 starts, or None if the static pile is empty."""
+    def foot(self, tol: float, below: float = np.inf) -> float | None:
+        """Leftmost x (< ``below``) where h > 0 starts, or None."""
         for i, h in enumerate(self.h):
+            if self.x[i] >= below:
+                break
             if h > tol:
                 return self.x[i - 1] if i > 0 else self.x[0]
-        if self.tail > 0:
-            return self.x[-1]
         return None

@@ -1,0 +1,78 @@
+"""The grid solver converges to the exact event-driven solver on piles the paper does
+not treat: several pieces, gentle and flat stretches, changing inflows.
+
+The exact solution is cell-averaged exactly (PiecewiseLinear.integral); the front error
+is averaged over the recorded trajectory on [T/2, T], since a single instant samples
+the cell-by-cell advance of the foot at an arbitrary phase.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import heapflow as hf
+from heapflow.tracking import run_exact
+
+T = 6.0
+DXS = (0.02, 0.01, 0.005)
+
+CASES = {
+    "six pieces, constant": (
+        hf.TablePile(
+            x=(-3.0, -2.4, -1.9, -1.2, -0.8, -0.3, 0.0),
+            h=(0.0, 0.06, 0.21, 0.35, 0.51, 0.585, 0.72),
+        ),
+        hf.ConstantInflow(r0=0.1),
+        1 / 0.3,
+    ),
+    "terrace, table inflow": (
+        hf.TablePile(x=(-2.0, -1.2, -0.6, 0.0), h=(0.0, 0.4, 0.4, 0.75)),
+        hf.TableInflow(t=(0.0, 2.0, 4.0), r0=(0.05, 0.15, 0.08)),
+        1.0,
+    ),
+    "ramp, v_u < v": (
+        hf.TablePile(x=(-1.5, -1.0, 0.0), h=(0.0, 0.35, 0.5)),
+        hf.ConstantInflow(r0=0.15),
+        0.5,
+    ),
+}
+
+
+def _errors(name):
+    pile, inflow, v_u = CASES[name]
+    prob = hf.Problem(
+        material=hf.Material(v=1.0, v_u=v_u, theta_f=0.5), inflow=inflow, initial=pile
+    )
+    run = run_exact(prob, T)
+    _, h_exact = run.state(T)
+    out = []
+    for dx in DXS:
+        sol = hf.solve(prob, T, t_eval=[T], dx=dx)
+        edges = np.concatenate((sol.x - 0.5 * dx, [0.0]))
+        cum = np.array([h_exact.integral(edges[0], e) for e in edges])
+        eh = float(np.abs(sol.h[-1] - np.diff(cum) / dx).sum() * dx)
+        tr = sol.stats["record_t"]
+        keep = tr >= 0.5 * T
+        exact_front = np.array([run.front(float(t)) for t in tr[keep]])
+        ef = float(np.mean(np.abs(sol.stats["record_front"][keep] - exact_front)))
+        out.append((eh, ef))
+    return np.array(out)
+
+
+@pytest.mark.parametrize("name", sorted(CASES))
+def test_grid_converges_to_the_exact_solver(name):
+    e = _errors(name)
+    k = -np.log2(np.asarray(DXS))
+    fit_h = -np.polyfit(k, np.log2(e[:, 0]), 1)[0]
+    msg = f"{name}: L1(h) = {e[:, 0]}, front = {e[:, 1]}, order of h {fit_h:.2f}"
+    print(msg)
+    # Measured: order of h 0.98, 0.89, 0.98 for the three cases.
+    assert fit_h >= 0.8, msg
+    assert np.all(np.diff(e[:, 0]) < 0), msg
+    # The foot: within a cell or so, converging where it moves (where it sits on
+    # the pile's own foot, static, it is exact). Measured front orders 0.88, 0.81.
+    assert np.all(e[:, 1] <= 0.7 * np.asarray(DXS)), msg
+    if e[0, 1] > 1e-6:
+        fit_f = -np.polyfit(k, np.log2(e[:, 1]), 1)[0]
+        assert fit_f >= 0.65, f"{msg}, order of the front {fit_f:.2f}"

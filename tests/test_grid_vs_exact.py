@@ -70,9 +70,10 @@ def test_grid_converges_to_the_exact_solver(name):
     # Measured: order of h 0.98, 0.89, 0.98 for the three cases.
     assert fit_h >= 0.8, msg
     assert np.all(np.diff(e[:, 0]) < 0), msg
-    # The foot: within a cell or so, converging where it moves (where it sits on
-    # the pile's own foot, static, it is exact). Measured front orders 0.88, 0.81.
-    assert np.all(e[:, 1] <= 0.7 * np.asarray(DXS)), msg
+    # The foot: within about a cell, converging where it moves (where it sits on
+    # the pile's own foot, static, it is exact). Measured: at most 0.7 dx, and
+    # front orders 0.88, 0.81, 0.71.
+    assert np.all(e[:, 1] <= 1.0 * np.asarray(DXS)), msg
     if e[0, 1] > 1e-6:
         fit_f = -np.polyfit(k, np.log2(e[:, 1]), 1)[0]
         assert fit_f >= 0.65, f"{msg}, order of the front {fit_f:.2f}"

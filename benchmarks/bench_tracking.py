@@ -60,9 +60,8 @@ def main() -> None:
         t0 = time.perf_counter()
         hf.solve(prob, t20, method="exact", t_eval=[t20])
         sec_ex = time.perf_counter() - t0
-        print(
-            f"| grid L/{n} at t20: L1(h) = {err:.1e} | - | {sec:.3f} (exact: {sec_ex:.4f}) |"
-        )
+        row = f"| grid L/{n} at t20: L1(h) = {err:.1e} | - | {sec:.3f}"
+        print(f"{row} (exact: {sec_ex:.4f}) |")
 
 
 if __name__ == "__main__":

@@ -51,6 +51,30 @@ def test_report_has_figures_and_table(paper_dir):
         assert all(c.split("<td>")[2].startswith("\u2014") for c in cells)
 
 
+def test_report_columns_match_the_closed_forms(paper_dir):
+    """The exact column to 1e-10; the grid column to the tolerance the report states."""
+    import json
+
+    _, out, _ = paper_dir
+    table = json.loads((out / "numbers.json").read_text())["rows"]
+    assert len(table) == len(headline_rows())
+    html = (out / "report.html").read_text()
+    assert "How the solver columns were measured" in html
+    methods = available_methods()
+    for rec in table:
+        closed = rec["closed"]
+        what = f"{rec['case']}:{rec['name']}"
+        if methods["exact"]:
+            assert rec["exact"] is not None, what
+            assert abs(rec["exact"] - closed) <= 1e-10 * max(1.0, abs(closed)), what
+            assert rec["how_exact"], what
+        if methods["grid"] and methods["exact"]:
+            assert rec["grid"] is not None, what
+            err = abs(rec["grid"] - closed) / abs(closed)
+            assert err <= rec["grid_rtol"], f"{what}: grid off by {err:.3g}"
+            assert f"{rec['grid_rtol']:.0%}" in html
+
+
 def test_paper_bad_format_leaves_nothing(tmp_path, capsys):
     out = tmp_path / "p"
     assert main(["paper", "--out", str(out), "--format", "png,gif"]) == 2

@@ -36,7 +36,7 @@ from heapflow.figures import (
     plot_spacetime,
     sample_closed_form,
 )
-from heapflow.figures.report import headline_rows, measure, paper_problems
+from heapflow.figures.report import paper_problems
 
 V, VU, TH, R0, D = PAPER.v, PAPER.v_u, PAPER.theta_f, PAPER.r0, PAPER.d
 S_ = V + VU
@@ -345,15 +345,21 @@ def test_plot_functions_on_a_closed_form():
         plot_spacetime(cf)
 
 
-def test_headline_measurements_recover_the_closed_form(sampled):
-    """The solver columns' measuring code, run on a finely sampled closed form."""
+def test_grid_overlay_draws_the_run_under_the_exact_lines(sampled):
+    """Figs. 1, 2, 5 and 6 draw a given run faintly; its lines are the run's data."""
+    from heapflow.figures.paper import OVERLAYS
+
     _, sol = sampled
-    rows = [r for r in headline_rows() if r.case == "i"]
-    checked = 0
-    for row in rows:
-        value = measure(sol, row)
-        assert value is not None, row.name
-        # Slopes are fitted on a grid of 1e-3 [L]; time-sampled quantities to dt.
-        assert value == pytest.approx(row.closed, rel=2e-2, abs=2e-3), row.name
-        checked += 1
-    assert checked >= 15
+    bare = FIGURES[1]()
+    fig = FIGURES[1](grid=sol)
+    for ax0, ax in zip(bare.axes, fig.axes, strict=True):
+        # h and r of the run, one pair per panel.
+        assert len(ax.lines) == len(ax0.lines) + 2
+    panel_t = [p.t for p in figure_1_data().panels]
+    ax = fig.axes[2]
+    i = int(np.argmin(np.abs(sol.t - panel_t[2])))
+    xs, ys = ax.lines[2].get_data()  # after the exact h and r
+    assert np.allclose(ys, np.interp(xs, sol.x, sol.h[i]), atol=1e-12)
+    fig2 = FIGURES[2](grid=sol)
+    assert len(fig2.axes[0].lines) == len(FIGURES[2]().axes[0].lines) + 1
+    assert set(OVERLAYS) == {1, 2, 5, 6}

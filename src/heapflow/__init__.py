@@ -1,7 +1,8 @@
 """heapflow: exact and numerical solutions of the BRdG thick-flow sandpile equations.
 
 The public names: the parameters (:class:`Material`, the inflows and the initial
-piles), :mod:`heapflow.exact` (the paper's closed forms), and the event records.
+piles), :mod:`heapflow.exact` (the paper's closed forms), the event records, and
+:func:`sweep` (parameter sweeps).
 Importing heapflow is cheap: xarray, matplotlib and numba load only when used.
 """
 
@@ -14,6 +15,7 @@ from .params import (
     EmptyBed,
     LinearInflow,
     Material,
+    Model,
     Problem,
     TableInflow,
     TablePile,
@@ -21,6 +23,7 @@ from .params import (
 from .profiles import PiecewiseLinear
 from .solution import Solution
 from .solve import METHODS, solve
+from .sweeps import sweep
 
 __all__ = [
     "METHODS",
@@ -32,6 +35,7 @@ __all__ = [
     "FrontKind",
     "LinearInflow",
     "Material",
+    "Model",
     "PiecewiseLinear",
     "Problem",
     "Solution",
@@ -40,4 +44,5 @@ __all__ = [
     "__version__",
     "exact",
     "solve",
+    "sweep",
 ]

@@ -285,6 +285,81 @@ def _run_run(args) -> int:
     return 0
 
 
+# ---------------------------------------------------------------------- explore
+
+
+def _add_explore(sub) -> None:
+    p = sub.add_parser(
+        "explore",
+        help="explore the model in a browser (a local web app)",
+        description=(
+            "Serve the browser explorer on 127.0.0.1 and print its address: choose "
+            "the pile, the inflow, the material and the solver, play the evolution, "
+            "read the headline numbers and download the config or the data. Serves "
+            "until Ctrl-C."
+        ),
+    )
+    p.add_argument(
+        "--port", type=int, default=5006, help="TCP port (default 5006; 0: any free)"
+    )
+    p.add_argument("--show", action="store_true", help="open a browser tab")
+    p.set_defaults(func=_run_explore)
+
+
+def _run_explore(args) -> int:
+    from .web import serve
+
+    serve(port=args.port, show=args.show)
+    return 0
+
+
+# ------------------------------------------------------------------------ sweep
+
+
+def _add_sweep(sub) -> None:
+    p = sub.add_parser(
+        "sweep",
+        help="run a parameter sweep from a TOML file, serially or on Dask",
+        description=(
+            "Run every combination of the [sweep] table of SWEEP.toml (a run config "
+            "plus [sweep]) and write results.parquet, one row per run, into --out. "
+            "Finished runs in --out are reused: rerun to resume."
+        ),
+    )
+    p.add_argument("sweep", metavar="SWEEP.toml")
+    p.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="existing Dask scheduler, tcp://host:port",
+    )
+    p.add_argument(
+        "--workers", type=int, metavar="N", help="local worker processes (1: serial)"
+    )
+    p.add_argument("--out", help="output directory (default: <sweep stem>-sweep)")
+    p.add_argument("--csv", action="store_true", help="also write results.csv")
+    p.add_argument(
+        "--retry-failed", action="store_true", help="recompute runs recorded as failed"
+    )
+    p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    p.set_defaults(func=_run_sweep)
+
+
+def _run_sweep(args) -> int:
+    from .sweeps import run_sweep_file
+
+    result = run_sweep_file(
+        args.sweep,
+        out=args.out,
+        scheduler=args.scheduler,
+        workers=args.workers,
+        csv=args.csv,
+        progress=not args.no_progress,
+        retry_failed=args.retry_failed,
+    )
+    print(f"heapflow sweep: {result.summary()}")
+    return 0 if result.complete else 1
+
+
 # ------------------------------------------------------------------------- main
 
 
@@ -303,6 +378,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_paper(sub)
     _add_config(sub)
     _add_run(sub)
+    _add_explore(sub)
+    _add_sweep(sub)
     return parser
 
 

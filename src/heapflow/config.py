@@ -10,6 +10,8 @@ A config file has one table per dataclass::
                                                             TablePile(x, h)
     [solver]     method = "grid" | "exact", dx, cfl, scheme  -> SolverSpec (optional)
     [output]     t_end, times, n_eval                    -> OutputSpec
+    [model]      exchange, gamma, velocity, g, geometry,  -> Model (optional; the
+                 feed_radius, far_wall                      paper's model if absent)
 
 Unknown keys, wrong types, missing tables and invalid values all raise
 :class:`ConfigError` (a ValueError) with one line naming the key. The physical
@@ -36,6 +38,7 @@ from .params import (
     InitialPile,
     LinearInflow,
     Material,
+    Model,
     Problem,
     TableInflow,
     TablePile,
@@ -203,10 +206,16 @@ class Config:
     initial: InitialPile = field(default_factory=EmptyBed)
     solver: SolverSpec = field(default_factory=SolverSpec)
     output: OutputSpec = field(default_factory=OutputSpec)
+    model: Model = field(default_factory=Model)
 
     @property
     def problem(self) -> Problem:
-        return Problem(material=self.material, inflow=self.inflow, initial=self.initial)
+        return Problem(
+            material=self.material,
+            inflow=self.inflow,
+            initial=self.initial,
+            model=self.model,
+        )
 
 
 # The tables, their kinds and their fields: (name, type) where type is "float",
@@ -230,12 +239,23 @@ _PLAIN: dict[str, tuple[type, dict[str, str]]] = {
             "dx": "float",
             "cfl": "float",
             "scheme": "str",
-            "x_min": "float?",
         },
     ),
     "output": (OutputSpec, {"t_end": "float", "times": "floats", "n_eval": "int"}),
+    "model": (
+        Model,
+        {
+            "exchange": "str",
+            "gamma": "float?",
+            "velocity": "str",
+            "g": "float?",
+            "geometry": "str",
+            "feed_radius": "float?",
+            "far_wall": "float?",
+        },
+    ),
 }
-TABLES = ("material", "inflow", "initial", "solver", "output")
+TABLES = ("material", "inflow", "initial", "solver", "output", "model")
 _REQUIRED = ("material", "inflow", "initial", "output")
 
 
@@ -323,6 +343,7 @@ def from_dict(data: Mapping[str, Any]) -> Config:
         "initial": _kinded("initial", _INITIAL_KINDS, data["initial"]),
         "solver": _build("solver", *_PLAIN["solver"], data.get("solver", {})),
         "output": _build("output", *_PLAIN["output"], data["output"]),
+        "model": _build("model", *_PLAIN["model"], data.get("model", {})),
     }
     return Config(**parts)
 
@@ -332,6 +353,8 @@ def to_dict(config: Config) -> dict[str, dict[str, Any]]:
     out: dict[str, dict[str, Any]] = {}
     for name in TABLES:
         obj = getattr(config, name)
+        if name == "model" and obj == Model():
+            continue  # the paper's model: no table, as in files written before it
         table: dict[str, Any] = {}
         if name == "inflow":
             table["kind"] = _kind_of(obj, _INFLOW_KINDS)
@@ -539,6 +562,13 @@ _COMMENTS = {
     ("output", "t_end"): "final time [T], > 0",
     ("output", "times"): "instants of the profile figure [T]; [] = five even",
     ("output", "n_eval"): "evenly spaced output times kept in solution.nc",
+    ("model", "exchange"): '"thick" (v_u) | "thin" (gamma r), grid only',
+    ("model", "gamma"): "thin-flow exchange rate [1/T], > 0",
+    ("model", "velocity"): '"constant" (v) | "linear" (v = g r / 2), grid only',
+    ("model", "g"): "v(r) = g r / 2: shear rate [1/T], > 0",
+    ("model", "geometry"): '"planar" | "axisymmetric" (cone, rho = a - x), grid only',
+    ("model", "feed_radius"): "radius a of the feeding disk [L], > 0",
+    ("model", "far_wall"): "silo: a wall at x = -L [L], > 0; absent = open pile",
 }
 
 

@@ -231,9 +231,15 @@ def layer_period(solution, **kw) -> float:
     For a constant inflow the front bends at -m L (Eq. e8), so this estimates the
     layer width L = (v + v_u) r0 / (v_u theta_f). NaN if fewer than three corners.
     The front's speed changes by only about 1/m at the m-th corner, hence the low
-    default threshold ``rel_tol = 0.05``.
+    default threshold ``rel_tol = 0.05``; a grid front advances cell by cell and
+    wobbles by a few per cent over a few cells, hence the wide default fit window
+    for grid solutions (1/15 of the samples, against 1/50 for exact ones).
     """
     kw.setdefault("rel_tol", 0.05)
+    # The exact front is piecewise linear: a narrow window puts the corners on the
+    # events; a grid front needs the wide one to average its wobble out.
+    wide = getattr(solution, "method", "grid") == "grid"
+    kw.setdefault("window", max(4, len(solution.t) // (15 if wide else 50)))
     xs = np.array([x for _, x in front_kinks(solution, **kw)])
     if xs.size < 3:
         return float("nan")

@@ -38,6 +38,7 @@ _TYPES = {
         params.EmptyBed,
         params.CriticalPile,
         params.TablePile,
+        params.Model,
     )
 }
 
@@ -52,21 +53,23 @@ def _table(obj) -> dict:
 
 def problem_to_json(problem: Problem) -> str:
     """The problem as a JSON string, one table per dataclass."""
-    return json.dumps(
-        {
-            "material": _table(problem.material),
-            "inflow": _table(problem.inflow),
-            "initial": _table(problem.initial),
-        },
-        sort_keys=True,
-    )
+    data = {
+        "material": _table(problem.material),
+        "inflow": _table(problem.inflow),
+        "initial": _table(problem.initial),
+    }
+    if problem.model != params.Model():
+        data["model"] = _table(problem.model)  # absent: the paper's model
+    return json.dumps(data, sort_keys=True)
 
 
 def problem_from_json(text: str) -> Problem:
     """Rebuild the :class:`Problem` written by :func:`problem_to_json`."""
     data = json.loads(text)
     parts = {}
-    for key in ("material", "inflow", "initial"):
+    for key in ("material", "inflow", "initial", "model"):
+        if key == "model" and key not in data:
+            continue
         table = dict(data[key])
         name = table.pop("type")
         if name not in _TYPES:

@@ -27,6 +27,7 @@ __all__ = [
     "InitialPile",
     "LinearInflow",
     "Material",
+    "Model",
     "Problem",
     "TableInflow",
     "TablePile",
@@ -334,6 +335,104 @@ class TablePile:
 InitialPile = EmptyBed | CriticalPile | TablePile
 
 
+# ------------------------------------------------------------------------------ model
+
+EXCHANGES = ("thick", "thin")
+VELOCITIES = ("constant", "linear")
+GEOMETRIES = ("planar", "axisymmetric")
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Model:
+    """Options of the model beyond the paper (grid solver only; ``docs/beyond.md``).
+
+    The default is the paper's model, Eq. (e1): thick flow, constant v, a planar pile
+    spreading freely.
+
+    Parameters
+    ----------
+    exchange : {"thick", "thin"}
+        ``"thick"``: the BRdG exchange rate v_u (h_x - theta_f), Eq. (e1).
+        ``"thin"``: the BCRE rate gamma r (h_x - theta_f); v_u is then not used.
+    gamma : float or None
+        Rate constant of the thin-flow exchange [1/T], > 0; required for (and only
+        allowed with) ``exchange = "thin"``.
+    velocity : {"constant", "linear"}
+        ``"constant"``: all rolling grains move at v, flux v r. ``"linear"``:
+        Aradian-Raphael-de Gennes, v(r) = g r / 2, flux g r^2 / 2; Material.v is
+        then not used.
+    g : float or None
+        Shear rate of the rolling layer [1/T], > 0; required for (and only allowed
+        with) ``velocity = "linear"``.
+    geometry : {"planar", "axisymmetric"}
+        ``"planar"``: the 1D pile of the paper. ``"axisymmetric"``: a conical pile
+        fed at the edge of a disk of radius ``feed_radius`` a; the distance from the
+        axis is rho = a - x (so x <= 0 still, the "wall" x = 0 is the disk's edge),
+        r0 is the rolling thickness there, the poured volume per unit time is
+        2 pi a v r0, and ``Solution.front`` is the radius of the foot.
+    feed_radius : float or None
+        Radius a of the feeding disk [L], > 0; required for (and only allowed with)
+        ``geometry = "axisymmetric"``.
+    far_wall : float or None
+        Distance L [L] > 0 of a second wall at x = -L closing a silo: no grains pass
+        it, and rolling grains that reach it stop there. None: an open pile.
+
+    Raises
+    ------
+    ValueError
+        Naming the field, the value and what is allowed.
+    """
+
+    exchange: str = "thick"
+    gamma: float | None = None
+    velocity: str = "constant"
+    g: float | None = None
+    geometry: str = "planar"
+    feed_radius: float | None = None
+    far_wall: float | None = None
+
+    def __post_init__(self) -> None:
+        for name, allowed in (
+            ("exchange", EXCHANGES),
+            ("velocity", VELOCITIES),
+            ("geometry", GEOMETRIES),
+        ):
+            value = getattr(self, name)
+            if value not in allowed:
+                raise ValueError(
+                    f"Model.{name} = {value!r}; allowed: "
+                    + ", ".join(map(repr, allowed))
+                )
+        for name, option, needed in (
+            ("gamma", "exchange", "thin"),
+            ("g", "velocity", "linear"),
+            ("feed_radius", "geometry", "axisymmetric"),
+        ):
+            value = getattr(self, name)
+            mode = getattr(self, option)
+            if mode == needed and value is None:
+                raise ValueError(
+                    f"Model.{name} is required with Model.{option} = {needed!r} "
+                    f"(a number > 0)"
+                )
+            if mode != needed and value is not None:
+                raise ValueError(
+                    f"Model.{name} = {value!r} is only used with Model.{option} = "
+                    f"{needed!r}, but Model.{option} = {mode!r}; remove it"
+                )
+            if value is not None:
+                object.__setattr__(self, name, _positive("Model", name, value))
+        if self.far_wall is not None:
+            object.__setattr__(
+                self, "far_wall", _positive("Model", "far_wall", self.far_wall)
+            )
+
+    @property
+    def is_default(self) -> bool:
+        """True for the paper's model (thick, constant v, planar, open)."""
+        return self == Model()
+
+
 # ---------------------------------------------------------------------------- problem
 
 
@@ -349,11 +448,15 @@ class Problem:
         The rolling thickness r0(t) imposed at the wall x = 0 [L].
     initial : EmptyBed | CriticalPile | TablePile
         The static profile h(x, 0) [L]; no grains roll at t = 0.
+    model : Model
+        Options beyond the paper (exchange law, velocity law, geometry, far wall);
+        the default is the paper's model.
     """
 
     material: Material = Material()
     inflow: Inflow = ConstantInflow()
     initial: InitialPile = EmptyBed()
+    model: Model = Model()
 
     def __post_init__(self) -> None:
         if not isinstance(self.material, Material):
@@ -369,6 +472,10 @@ class Problem:
             raise ValueError(
                 f"Problem.initial = {self.initial!r}; allowed: EmptyBed, CriticalPile, "
                 "TablePile"
+            )
+        if not isinstance(self.model, Model):
+            raise ValueError(
+                f"Problem.model = {self.model!r}; a heapflow.Model is required"
             )
 
     def initial_profile(self) -> tuple[tuple[float, ...], tuple[float, ...]]:

@@ -43,6 +43,31 @@ def _check_times(t_end: float, t_eval) -> tuple[float, np.ndarray | None]:
     return t_end, te
 
 
+def _check_exact_model(problem: Problem) -> None:
+    """Refuse model options the exact solver does not have (``docs/beyond.md``)."""
+    model = problem.model
+    grid_only = [
+        f"{name} = {getattr(model, name)!r}"
+        for name, default in (
+            ("exchange", "thick"),
+            ("velocity", "constant"),
+            ("geometry", "planar"),
+        )
+        if getattr(model, name) != default
+    ]
+    if grid_only:
+        raise ValueError(
+            f"Model({', '.join(grid_only)}) is a grid-only option: the exact solver "
+            "handles the paper's piecewise-linear model only; use method='grid'"
+        )
+    if model.far_wall is not None:
+        raise ValueError(
+            f"Model(far_wall = {model.far_wall!r}): the far wall is not supported yet "
+            "by method='exact' (the exact solver is being extended); use "
+            "method='grid'"
+        )
+
+
 def solve(
     problem: Problem,
     t_end: float,
@@ -78,6 +103,7 @@ def solve(
 
         return solve_grid(problem, t_end, t_eval=te, **options)
     if method == "exact":
+        _check_exact_model(problem)
         from .tracking.solver import solve_exact
 
         return solve_exact(problem, t_end, t_eval=te, **options)

@@ -78,3 +78,10 @@ def panel_label(ax, text: str, loc: str = "upper left") -> None:
     x, ha = (0.02, "left") if "left" in loc else (0.98, "right")
     y, va = (0.96, "top") if "upper" in loc else (0.04, "bottom")
     ax.text(x, y, text, transform=ax.transAxes, ha=ha, va=va, fontsize=7.5)
+
+
+# The grid solver drawn with the exact lines: a wide, light grey band just under
+# them, so the exact line stays sharp and the grid shows wherever the two differ.
+C_GRID_BAND = "#b8b8b8"
+LW_GRID = 2.4
+ALPHA_GRID = 0.7

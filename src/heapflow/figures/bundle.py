@@ -7,6 +7,7 @@ place only when all of them are done, so an error leaves nothing half-written.
 from __future__ import annotations
 
 import io
+import json
 import os
 import shutil
 import sys
@@ -80,6 +81,12 @@ CAPTIONS = {
         "the parts present at once: up to three.",
     ),
 }
+
+
+GRID_NOTE = (
+    "Faint grey: the grid solver (default options of heapflow run) at the same "
+    "instants, drawn over the exact lines."
+)
 
 
 def check_out_dir(out: str | Path) -> Path:
@@ -168,8 +175,13 @@ def write_paper(
         )
     out = check_out_dir(out)
     from .movies import movie_suffix, write_movie
-    from .paper import FIGURES
-    from .report import available_methods, headline_rows, render_html
+    from .paper import FIGURES, OVERLAYS
+    from .report import (
+        available_methods,
+        headline_rows,
+        render_html,
+        table_records,
+    )
 
     start = time.perf_counter()
     methods = available_methods() if solvers else {"exact": False, "grid": False}
@@ -177,10 +189,17 @@ def write_paper(
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.absolute().parent))
     try:
         bar = _progress(n_steps, progress)
+        rows = headline_rows(params)
+        measured, grid_runs, notes = _measure_solvers(params, methods, bar)
         figures = []
         for n, make in FIGURES.items():
             bar.set_postfix_str(f"fig{n}")
-            fig = make(params)
+            case = OVERLAYS.get(n)
+            fig = (
+                make(params, grid=grid_runs[case])
+                if case in grid_runs
+                else make(params)
+            )
             files = []
             for fmt in formats:
                 name = f"fig{n}.{fmt}"
@@ -189,6 +208,8 @@ def write_paper(
             buf = io.BytesIO()
             fig.savefig(buf, format="png", dpi=130)
             title, caption = CAPTIONS[n]
+            if case in grid_runs:
+                caption += " " + GRID_NOTE
             figures.append(
                 {
                     "n": n,
@@ -223,9 +244,17 @@ def write_paper(
                 write_movie(cf, t_max, tmp / name, title=cap)
                 movie_list.append((name, cap + "; the event times are marked below"))
                 bar.update()
-        rows = headline_rows(params)
-        measured, notes = _measure_solvers(rows, params, methods, bar)
         bar.set_postfix_str("report")
+        (tmp / "numbers.json").write_text(
+            json.dumps(
+                {"params": params.as_dict(), "rows": table_records(rows, measured)},
+                indent=1,
+            ),
+            encoding="utf-8",
+        )
+        notes.append(
+            "The table as JSON: numbers.json (closed, exact, grid, grid_rtol, how)."
+        )
         notes.append(
             f"Written in {time.perf_counter() - start:.1f} s by heapflow paper."
         )
@@ -242,36 +271,55 @@ def write_paper(
     return out
 
 
-def _measure_solvers(rows, params, methods, bar):
-    """Run each available solver on the paper's cases and measure every row."""
-    from ..config import SolverSpec
-    from ..solve import solve
-    from .report import measure, paper_problems
+def _measure_solvers(params, methods, bar):
+    """Run each available solver on the paper's cases and measure every row.
 
-    measured: dict[str, dict | None] = {}
+    Returns ``(measured, grid_runs, notes)``: the numbers by method (None for a
+    missing solver), the grid runs by case (to draw over the figures; empty without
+    the grid solver) and notes for the report. The grid runs include the panel
+    instants of Figs. 1 and 5 among their output times.
+    """
+    from ..config import SolverSpec
+    from .data import figure_1_data, figure_5_data
+    from .report import measure_runs, run_cases
+
+    measured: dict[str, dict | None] = {"exact": None, "grid": None}
+    grid_runs: dict = {}
     notes = []
-    problems = paper_problems(params)
     for method in ("exact", "grid"):
         if not methods.get(method):
-            measured[method] = None
             module = "tracking.solver" if method == "exact" else "grid.solver"
             notes.append(
-                f"The {method} solver (heapflow.{module}) is not available yet: its "
+                f"The {method} solver (heapflow.{module}) is not available: its "
                 f"column shows {chr(0x2014)}."
             )
-            continue
-        bar.set_postfix_str(f"{method} solver")
-        table: dict[str, float | None] = {}
-        for case, (problem, t_end) in problems.items():
-            import numpy as np
-
-            t_eval = np.linspace(0.0, t_end, 401)
-            # The same default options as `heapflow run`.
-            options = SolverSpec(method=method).options()
-            sol = solve(problem, t_end, method=method, t_eval=t_eval, **options)
-            for row in rows:
-                if row.case == case:
-                    table[row.case + ":" + row.name] = measure(sol, row)
-        measured[method] = table
+    if methods.get("exact"):
+        bar.set_postfix_str("exact solver")
+        runs = run_cases(params, "exact")
+        measured["exact"] = measure_runs(runs, params)
         bar.update()
-    return measured, notes
+    if methods.get("grid"):
+        bar.set_postfix_str("grid solver")
+        # The same default options as `heapflow run`.
+        options = SolverSpec(method="grid").options()
+        extra = {
+            "i": [p.t for p in figure_1_data(params).panels],
+            "ii": [p.t for p in figure_5_data(params).panels],
+        }
+        grid_runs = run_cases(params, "grid", extra, **options)
+        if measured["exact"] is not None:
+            measured["grid"] = measure_runs(
+                grid_runs, params, ref=measured["exact"], **options
+            )
+        else:
+            notes.append(
+                "The grid column needs the exact solver's event times to place its "
+                "fit windows."
+            )
+        dx = grid_runs["i"].options.get("dx")
+        notes.append(
+            f"Grid runs: scheme {options.get('scheme')}, dx = {dx:.4g} [L] in case "
+            "(i) (the layer width over 40), default CFL number."
+        )
+        bar.update()
+    return measured, grid_runs, notes

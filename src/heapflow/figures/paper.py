@@ -27,6 +27,7 @@ from .data import (
 
 __all__ = [
     "FIGURES",
+    "OVERLAYS",
     "figure_1",
     "figure_2",
     "figure_3",
@@ -50,19 +51,22 @@ def _draw_panel(ax, panel, r_scale: float = 1.0, show_total: bool = False) -> No
         ax.plot(panel.x, r_scale * panel.r, color=S.C_R, ls="--", lw=1.1, zorder=4)
 
 
-def _profile_legend(ax, r_scale: float = 1.0, loc: str = "upper left") -> None:
+def _profile_legend(
+    ax, r_scale: float = 1.0, loc: str = "upper left", grid: bool = False
+) -> None:
     from matplotlib.lines import Line2D
     from matplotlib.patches import Patch
 
     r_name = "rolling $r$" if r_scale == 1.0 else f"rolling ${r_scale:g}\\,r$"
-    ax.legend(
-        [
-            (Patch(color=S.C_H_FILL, lw=0), Line2D([], [], color=S.C_H)),
-            Line2D([], [], color=S.C_R, ls="--"),
-        ],
-        ["static $h$", r_name],
-        loc=loc,
-    )
+    handles = [
+        (Patch(color=S.C_H_FILL, lw=0), Line2D([], [], color=S.C_H)),
+        Line2D([], [], color=S.C_R, ls="--"),
+    ]
+    names = ["static $h$", r_name]
+    if grid:
+        handles.append(_grid_handle())
+        names.append("grid solver")
+    ax.legend(handles, names, loc=loc)
 
 
 def _draw_spacetime(ax, data: SpacetimeData) -> None:
@@ -149,11 +153,62 @@ def _segments(ax, segs, color, lw=1.4, label=None, tick=0.006) -> None:
             ax.plot([tt, tt], [seg.value - tick, seg.value + tick], color=color, lw=0.7)
 
 
+def _grid_state(grid, t: float, x_min: float):
+    """Cell centres, r and h of a grid run at its output time nearest ``t``."""
+    i = int(np.argmin(np.abs(np.asarray(grid.t) - t)))
+    x = np.asarray(grid.x)
+    r, h = np.asarray(grid.r[i]), np.asarray(grid.h[i])
+    # Start one cell ahead of the first wet one: the empty bed adds nothing.
+    wet = np.flatnonzero(r + h > 0.0)
+    first = max(int(wet[0]) - 1, 0) if wet.size else 0
+    keep = (x >= x_min) & (np.arange(x.size) >= first)
+    return x[keep], r[keep], h[keep]
+
+
+def _draw_grid_panel(ax, grid, t: float, x_min: float, r_scale: float = 1.0) -> None:
+    """The grid solver's h and r at ``t``, faint, over the exact lines."""
+    x, r, h = _grid_state(grid, t, x_min)
+    kw = {
+        "color": S.C_GRID_BAND,
+        "lw": S.LW_GRID,
+        "alpha": S.ALPHA_GRID,
+        "zorder": 2,
+        "solid_capstyle": "butt",
+    }
+    ax.plot(x, h, **kw)
+    ax.plot(x, r_scale * r, **kw)
+
+
+def _draw_grid_front(ax, grid) -> None:
+    """The grid solver's front (finely recorded where available), faint."""
+    stats = getattr(grid, "stats", {}) or {}
+    t = np.asarray(stats.get("record_t", grid.t))
+    x = np.asarray(stats.get("record_front", grid.front))
+    ax.plot(
+        t,
+        x,
+        color=S.C_GRID_BAND,
+        lw=2 * S.LW_GRID,
+        alpha=S.ALPHA_GRID,
+        zorder=4.5,
+        solid_capstyle="butt",
+    )
+
+
+def _grid_handle():
+    from matplotlib.lines import Line2D
+
+    return Line2D([], [], color=S.C_GRID_BAND, lw=S.LW_GRID, alpha=S.ALPHA_GRID)
+
+
 # ----------------------------------------------------------------------- figures
 
 
-def figure_1(params: PaperParams = PAPER):
-    """Fig. 1: r(x) and h(x) of case (i) at (a) 0<t<t1, (b) t1, (c), (d) t2, (e)."""
+def figure_1(params: PaperParams = PAPER, grid=None):
+    """Fig. 1: r(x) and h(x) of case (i) at (a) 0<t<t1, (b) t1, (c), (d) t2, (e).
+
+    ``grid``: a grid-solver Solution of case (i), drawn faintly over each panel.
+    """
     data: ProfilesData = figure_1_data(params)
     with S.style():
         fig = S.new_figure(S.COLUMN, 5.4, layout="constrained")
@@ -161,12 +216,14 @@ def figure_1(params: PaperParams = PAPER):
         y_max = 1.15 * max(max(np.max(p.h), np.max(p.r)) for p in data.panels)
         for ax, p in zip(axes, data.panels, strict=True):
             _draw_panel(ax, p)
+            if grid is not None:
+                _draw_grid_panel(ax, grid, p.t, data.x_min)
             ax.axvline(p.front, color="0.6", lw=0.5, ls=":")
             S.panel_label(ax, f"{p.label} {p.title},  $t = {p.t:.3g}$")
             ax.set_ylim(0.0, y_max)
             ax.set_ylabel("[L]")
         axes[0].set_xlim(data.x_min, 0.0)
-        _profile_legend(axes[0], loc="center left")
+        _profile_legend(axes[0], loc="center left", grid=grid is not None)
         axes[-1].set_xlabel("position $x$ [L]  (wall at $x = 0$)")
         fig.suptitle(
             "Case (i): empty bed, constant input "
@@ -176,33 +233,45 @@ def figure_1(params: PaperParams = PAPER):
     return fig
 
 
-def figure_2(params: PaperParams = PAPER):
-    """Fig. 2: the (t, x)-plane of case (i) with the regions numbered."""
+def figure_2(params: PaperParams = PAPER, grid=None):
+    """Fig. 2: the (t, x)-plane of case (i) with the regions numbered.
+
+    ``grid``: a grid-solver Solution of case (i), whose front is drawn faintly.
+    """
     data = figure_2_data(params)
     with S.style():
         fig = S.new_figure(S.COLUMN, 2.9, layout="constrained")
         ax = fig.add_subplot()
         _draw_spacetime(ax, data)
+        if grid is not None:
+            _draw_grid_front(ax, grid)
         for _, t, x in data.points:
             ax.plot([t], [x], "o", ms=3.2, color="black", zorder=7)
         # The points x_m = -m L (Eq. e8) are where the front kinks, at t_{2m-1}.
         _event_labels(ax, data.ticks, {t: name for name, t, _ in data.points})
-        _spacetime_legend(ax, "lower left")
+        _spacetime_legend(ax, "lower left", grid=grid is not None)
     return fig
 
 
-def _spacetime_legend(ax, loc) -> None:
+def _spacetime_handles(grid: bool):
     from matplotlib.lines import Line2D
 
-    ax.legend(
-        [
-            Line2D([], [], color=S.C_FRONT, lw=1.8),
-            Line2D([], [], color=S.C_UP, lw=0.9),
-            Line2D([], [], color=S.C_DOWN, lw=0.9, ls=(0, (4, 2))),
-        ],
-        ["front", "uphill break ($v_u$)", "downhill break ($-v$)"],
-        loc=loc,
-    )
+    handles = [
+        Line2D([], [], color=S.C_FRONT, lw=1.8),
+        Line2D([], [], color=S.C_UP, lw=0.9),
+        Line2D([], [], color=S.C_DOWN, lw=0.9, ls=(0, (4, 2))),
+    ]
+    names = ["front", "uphill break ($v_u$)", "downhill break ($-v$)"]
+    if grid:
+        handles.append(
+            Line2D([], [], color=S.C_GRID_BAND, lw=2 * S.LW_GRID, alpha=S.ALPHA_GRID)
+        )
+        names.append("grid front")
+    return handles, names
+
+
+def _spacetime_legend(ax, loc, grid: bool = False) -> None:
+    ax.legend(*_spacetime_handles(grid), loc=loc)
 
 
 def figure_3(params: PaperParams = PAPER):
@@ -276,8 +345,11 @@ def figure_4(params: PaperParams = PAPER):
     return fig
 
 
-def figure_5(params: PaperParams = PAPER):
-    """Fig. 5: r(x) and h(x) of case (ii) at the instants (a)-(q) of Sec. III."""
+def figure_5(params: PaperParams = PAPER, grid=None):
+    """Fig. 5: r(x) and h(x) of case (ii) at the instants (a)-(q) of Sec. III.
+
+    ``grid``: a grid-solver Solution of case (ii), drawn faintly over each panel.
+    """
     data = figure_5_data(params)
     scale = data.extra["r_scale"]
     with S.style():
@@ -287,8 +359,11 @@ def figure_5(params: PaperParams = PAPER):
         y_max = 1.2 * max(max(np.max(p.h), scale * np.max(p.r)) for p in data.panels)
         for ax, p in zip(flat, data.panels, strict=False):
             _draw_panel(ax, p, r_scale=scale)
-            S.panel_label(ax, f"{p.label} {p.title}\n$t = {p.t:.3g}$")
+            if grid is not None:
+                _draw_grid_panel(ax, grid, p.t, data.x_min, r_scale=scale)
+            S.panel_label(ax, f"{p.label} {p.title},  $t = {p.t:.3g}$")
             ax.set_ylim(0.0, y_max)
+            ax.tick_params(top=False)  # the ticks would cross the panel label
         flat[0].set_xlim(data.x_min, 0.0)
         for ax in axes[:, 0]:
             ax.set_ylabel("[L]")
@@ -296,7 +371,7 @@ def figure_5(params: PaperParams = PAPER):
             ax.set_xlabel("position $x$ [L]")
         last = flat[-1]
         last.set_axis_off()
-        _profile_legend(last, scale, loc="upper left")
+        _profile_legend(last, scale, loc="upper left", grid=grid is not None)
         last.text(
             0.02,
             0.45,
@@ -317,13 +392,18 @@ def figure_5(params: PaperParams = PAPER):
     return fig
 
 
-def figure_6(params: PaperParams = PAPER):
-    """Fig. 6: the (t, x)-plane of case (ii): split break lines, front plateaus."""
+def figure_6(params: PaperParams = PAPER, grid=None):
+    """Fig. 6: the (t, x)-plane of case (ii): split break lines, front plateaus.
+
+    ``grid``: a grid-solver Solution of case (ii), whose front is drawn faintly.
+    """
     data = figure_6_data(params)
     with S.style():
         fig = S.new_figure(S.COLUMN, 3.2, layout="constrained")
         ax = fig.add_subplot()
         _draw_spacetime(ax, data)
+        if grid is not None:
+            _draw_grid_front(ax, grid)
         ax.axhline(-params.d, color="0.6", lw=0.5, ls=":")
         ax.tick_params(right=False)
         # The plateaus -d - (k+1) L (Eq. e13003) as ticks on the right edge.
@@ -334,17 +414,10 @@ def figure_6(params: PaperParams = PAPER):
         )
         right.tick_params(labelsize=6.5)
         _event_labels(ax, data.ticks)
-        from matplotlib.lines import Line2D
-
         fig.legend(
-            [
-                Line2D([], [], color=S.C_FRONT, lw=1.8),
-                Line2D([], [], color=S.C_UP, lw=0.9),
-                Line2D([], [], color=S.C_DOWN, lw=0.9, ls=(0, (4, 2))),
-            ],
-            ["front", "uphill break ($v_u$)", "downhill break ($-v$)"],
+            *_spacetime_handles(grid is not None),
             loc="outside lower center",
-            ncols=3,
+            ncols=2 if grid is not None else 3,
             fontsize=6.5,
             handlelength=1.8,
         )
@@ -388,6 +461,9 @@ def figure_7(params: PaperParams = PAPER):
         ax_n.set_xlabel("time $t$ [T]")
     return fig
 
+
+# Which paper case's grid run each figure can draw faintly over its exact lines.
+OVERLAYS = {1: "i", 2: "i", 5: "ii", 6: "ii"}
 
 FIGURES = {
     1: figure_1,

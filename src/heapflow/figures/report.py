@@ -1,11 +1,12 @@
 """The paper's headline numbers, measured three ways, and ``report.html``.
 
 :func:`headline_rows` lists each number with its closed-form value (from
-:mod:`heapflow.exact`) and, where a solver is available, the value measured on a run
-of the exact event-driven solver and of the grid solver. The measurements use only
-what every :class:`heapflow.Solution` has (labelled events when present, and the
-arrays ``t, x, h, r, front``), so the same code measures both methods. A solver
-that is not there yet gives ``None``, printed as an em dash: no number is made up.
+:mod:`heapflow.exact`). :func:`run_cases` runs a solver on the paper's three cases and
+:func:`measure_runs` reads the same numbers off those runs with
+:mod:`heapflow.paper_numbers`, independently of the closed forms: the exact solver's
+from its event kinds and dense output, the grid solver's from its arrays (with the
+fit windows placed by the exact solver's event times). A number that cannot be
+measured is None, printed as an em dash: no number is made up.
 """
 
 from __future__ import annotations
@@ -13,12 +14,13 @@ from __future__ import annotations
 import base64
 import html
 import importlib.util
-from collections.abc import Callable
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
 
 from .. import exact
+from .. import paper_numbers as pn
 from ..params import ConstantInflow, CriticalPile, EmptyBed, LinearInflow, Problem
 from .data import PAPER, PaperParams
 
@@ -26,10 +28,12 @@ __all__ = [
     "Row",
     "available_methods",
     "headline_rows",
-    "measure",
+    "measure_runs",
     "module_exists",
     "paper_problems",
     "render_html",
+    "run_cases",
+    "table_records",
 ]
 
 DASH = "\u2014"
@@ -52,7 +56,12 @@ def available_methods() -> dict[str, bool]:
 
 
 def paper_problems(params: PaperParams = PAPER) -> dict[str, tuple[Problem, float]]:
-    """The three runs behind the table: (problem, t_end [T]) for each case."""
+    """The three runs behind the table: (problem, t_end [T]) for each case.
+
+    Case (i) runs to 1.1 t_8 and case (ii) to t_6^- (the ends of Figs. 2 and 6), so
+    every event of the table has a straight stretch on both sides; case (i') runs at
+    v0 = v0* (Eq. i5).
+    """
     mat = params.material
     ci = exact.empty_constant(mat, params.r0)
     cp = exact.critical_pile(mat, params.r0, params.d)
@@ -62,7 +71,7 @@ def paper_problems(params: PaperParams = PAPER) -> dict[str, tuple[Problem, floa
             Problem(
                 material=mat, inflow=ConstantInflow(r0=params.r0), initial=EmptyBed()
             ),
-            float(ci.event_time(7)),
+            1.1 * float(ci.event_time(8)),
         ),
         "i'": (
             Problem(material=mat, inflow=LinearInflow(v0=v0s), initial=EmptyBed()),
@@ -74,7 +83,7 @@ def paper_problems(params: PaperParams = PAPER) -> dict[str, tuple[Problem, floa
                 inflow=ConstantInflow(r0=params.r0),
                 initial=CriticalPile(d=params.d),
             ),
-            cp.event_time("t3"),
+            cp.event_time("t6-"),
         ),
     }
 
@@ -83,214 +92,218 @@ def paper_problems(params: PaperParams = PAPER) -> dict[str, tuple[Problem, floa
 class Row:
     """One headline number.
 
-    ``measure(sol)`` returns the value found on a Solution of case ``case``, or None
-    if it cannot be measured there.
+    ``grid_rtol`` is the relative tolerance that the grid solver (default options)
+    is held to, set from measurement with a margin of about 1.5 to 3 over the
+    errors of both default schemes the grid solver has had ("muscl", then
+    "characteristic"); ``report.html`` states it.
     """
 
     case: str
     name: str
     ref: str
     closed: float
-    measure: Callable[[object], float | None]
+    grid_rtol: float
 
-
-# ------------------------------------------------------------------ measurements
-
-
-def _event_time(sol, label: str) -> float | None:
-    ts = [e.t for e in sol.events if e.label == label]
-    return float(ts[0]) if ts else None
-
-
-def _event_x(sol, label: str) -> float | None:
-    xs = [e.x for e in sol.events if e.label == label]
-    return float(xs[0]) if xs else None
-
-
-def _fit_slope(sol, t: float, field: str, x_lo: float, x_hi: float) -> float | None:
-    """Least-squares slope of h (or h + r) over x_lo < x < x_hi at the output time
-    nearest ``t`` [-]."""
-    i = int(np.argmin(np.abs(np.asarray(sol.t) - t)))
-    x = np.asarray(sol.x)
-    y = np.asarray(sol.h[i]) + (np.asarray(sol.r[i]) if field == "h+r" else 0.0)
-    sel = (x > x_lo) & (x < x_hi)
-    if sel.sum() < 3:
-        return None
-    return float(np.polyfit(x[sel], y[sel], 1)[0])
-
-
-def _front_speed(sol, t_a: float, t_b: float) -> float | None:
-    """Mean speed -dx_f/dt of the front on the middle 80 % of (t_a, t_b) [L/T]."""
-    t = np.asarray(sol.t)
-    lo, hi = t_a + 0.1 * (t_b - t_a), t_b - 0.1 * (t_b - t_a)
-    sel = (t > lo) & (t < hi)
-    if sel.sum() < 3:
-        return None
-    return float(-np.polyfit(t[sel], np.asarray(sol.front)[sel], 1)[0])
-
-
-def _wall_height(sol, t: float) -> float:
-    diag = getattr(sol, "diagnostics", {}) or {}
-    wall = diag.get("wall_height")
-    if wall is None:
-        wall = np.asarray(sol.h)[:, int(np.argmax(sol.x))]
-    return float(np.interp(t, sol.t, wall))
-
-
-def _plateau(sol, x_s: float, tol: float) -> float | None:
-    """Time the front spends within ``tol`` of ``x_s`` [T]."""
-    t = np.asarray(sol.t)
-    on = np.abs(np.asarray(sol.front) - x_s) <= tol
-    if not on.any():
-        return None
-    idx = np.nonzero(on)[0]
-    return float(t[idx[-1]] - t[idx[0]])
-
-
-def measure(sol, row: Row) -> float | None:
-    """The value of ``row`` on ``sol``, or None."""
-    try:
-        return row.measure(sol)
-    except (ValueError, IndexError, KeyError):
-        return None
+    @property
+    def key(self) -> str:
+        return f"{self.case}:{self.name}"
 
 
 def headline_rows(params: PaperParams = PAPER) -> list[Row]:
-    """The table of the paper's headline numbers (closed-form values, measurers)."""
+    """The table of the paper's headline numbers (closed-form values)."""
     mat = params.material
-    v, vu, th = params.v, params.v_u, params.theta_f
+    v, vu = params.v, params.v_u
+    th = params.theta_f
     ci = exact.empty_constant(mat, params.r0)
     cp = exact.critical_pile(mat, params.r0, params.d)
     lin = exact.empty_linear(mat, 1.0)
-    lw = ci.layer_width
-    rows: list[Row] = []
-
-    def tn(n):
-        return float(ci.event_time(n))
-
-    for n in range(1, 7):
-        rows.append(
-            Row(
-                "i", f"t_{n}", "Eq. (e7)", tn(n), lambda s, n=n: _event_time(s, f"t{n}")
-            )
-        )
-    for m in range(1, 4):
-        rows.append(
-            Row(
-                "i",
-                f"x_{m}",
-                "Eq. (e8)",
-                -m * lw,
-                lambda s, m=m: _event_x(s, f"t{2 * m - 1}"),
-            )
-        )
-    for m in range(1, 4):
-        # On (t_{2m-2}, t_{2m-1}) the whole of h has slope m (Eq. e12).
-        t_a = 0.0 if m == 1 else tn(2 * m - 2)
-        t_s = 0.5 * (t_a + tn(2 * m - 1))
-
-        def meas(s, t_s=t_s):
-            xf = float(np.interp(t_s, s.t, s.front))
-            val = _fit_slope(s, t_s, "h", 0.9 * xf, 0.1 * xf)
-            return None if val is None else val / th
-
-        rows.append(
-            Row(
-                "i",
-                f"theta_h/theta_f (m={m})",
-                "Eq. (e12)",
-                float(ci.static_slope(m)) / th,
-                meas,
-            )
-        )
-    for m in range(1, 3):
-        # Near the wall on (t_{2m-1}, t_{2m}), right of the uphill break (Eq. e131).
-        t_s = 0.5 * (tn(2 * m - 1) + tn(2 * m))
-        xb = vu * (t_s - tn(2 * m))
-
-        def meas(s, t_s=t_s, xb=xb):
-            val = _fit_slope(s, t_s, "h+r", 0.8 * xb, 0.1 * xb)
-            return None if val is None else val / th
-
-        rows.append(
-            Row(
-                "i",
-                f"theta_h+r/theta_f wall (m={m})",
-                "Eq. (e131)",
-                float(ci.total_slope_wall(m)) / th,
-                meas,
-            )
-        )
-    rows.append(
+    rows = [
+        Row("i", f"t_{n}", "Eq. (e7)", float(ci.event_time(n)), 0.3)
+        for n in range(1, 7)
+    ]
+    rows += [
+        Row("i", f"x_{m}", "Eq. (e8)", -m * ci.layer_width, 0.15) for m in (1, 2, 3)
+    ]
+    rows += [
         Row(
             "i",
-            "layer width L",
-            "Eq. (e8)",
-            lw,
-            lambda s: (
-                _event_x(s, "t1") - _event_x(s, "t3")
-                if _event_x(s, "t3") is not None
-                else None
-            ),
+            f"theta_h/theta_f (m={m})",
+            "Eq. (e12)",
+            float(ci.static_slope(m)) / th,
+            0.05,
         )
-    )
-    rows.append(
+        for m in (1, 2, 3)
+    ]
+    rows += [
         Row(
             "i",
-            "layer thickness",
-            "Eq. (e11)",
-            ci.layer_thickness,
-            lambda s: _wall_height(s, tn(4)) - _wall_height(s, tn(2)),
+            f"theta_h+r/theta_f wall (m={m})",
+            "Eq. (e131)",
+            float(ci.total_slope_wall(m)) / th,
+            0.15,
         )
-    )
-    rows.append(
-        Row(
-            "i",
-            "v_d on (t_1, t_3)",
-            "Eq. (e5005)",
-            v * vu / (v + 2 * vu),
-            lambda s: _front_speed(s, tn(1), tn(3)),
-        )
-    )
-    rows.append(Row("i'", "v0*", "Eq. (i5)", lin.critical_rate, lambda s: None))
-    rows.append(
-        Row(
-            "i'",
-            "v_d at v0 = v0*",
-            "Eq. (i5)",
-            0.5 * v,
-            lambda s: _front_speed(s, 0.0, float(s.t[-1])),
-        )
-    )
+        for m in (1, 2)
+    ]
+    rows += [
+        Row("i", "layer period L", "Eq. (e8)", ci.layer_period, 0.02),
+        Row("i", "layer thickness", "Eq. (e11)", ci.layer_thickness, 0.02),
+        Row("i", "v_d on (t_1, t_3)", "Eq. (e5005)", v * vu / (v + 2 * vu), 0.1),
+        Row("i'", "v0*", "Eq. (i5)", lin.critical_rate, 0.05),
+        Row("i'", "v_d at v0 = v0*", "Eq. (i5)", 0.5 * v, 0.02),
+    ]
     tau = cp.motionless_interval
-    x_s0 = -cp.d - cp.layer_width
-    rows.append(
+    rows += [
+        Row("ii", f"motionless interval t_{k} - t_{k}^-", "Eq. (e13004)", tau, 0.08)
+        for k in (1, 3)
+    ]
+    rows += [
         Row(
             "ii",
-            "motionless interval t_1 - t_1^-",
-            "Eq. (e13004)",
-            tau,
-            lambda s: _plateau(s, x_s0, 1e-9 + 0.5 * float(np.min(np.diff(s.x)))),
+            pn.case_ii_name(lab),
+            "Eq. (e13002)" if lab[1] in "-13" else "Eq. (e13001)",
+            cp.event_time(lab),
+            0.05,
         )
-    )
-    for lab in ("t-1", "t1-", "t0", "t2-", "t1", "t2", "t3-"):
-        rows.append(
-            Row(
-                "ii",
-                lab.replace("-", "^-") if lab != "t-1" else "t_-1",
-                "Eqs. (e13001), (e13002)",
-                cp.event_time(lab),
-                lambda s, lab=lab: _event_time(s, lab),
-            )
-        )
+        for lab in pn.CASE_II_LABELS
+        if lab not in ("t4-", "t5-")
+    ]
     return rows
+
+
+# ------------------------------------------------------------------ measuring
+
+
+def run_cases(
+    params: PaperParams = PAPER,
+    method: str = "exact",
+    extra_times: Mapping[str, np.ndarray] | None = None,
+    **options,
+):
+    """Run ``method`` on the three cases of :func:`paper_problems`.
+
+    Parameters
+    ----------
+    params : PaperParams
+    method : {"exact", "grid"}
+    extra_times : mapping of case to array, optional
+        Output times [T] to include besides 401 equally spaced ones (the panel
+        instants of the figures that draw the run).
+    **options
+        Solver options (for "grid": ``dx``, ``scheme``, ...).
+
+    Returns
+    -------
+    dict of case to Solution
+    """
+    from ..solve import solve
+
+    extra_times = extra_times or {}
+    out = {}
+    for case, (problem, t_end) in paper_problems(params).items():
+        t_eval = np.linspace(0.0, t_end, 401)
+        more = np.asarray(extra_times.get(case, ()), dtype=float)
+        t_eval = np.unique(
+            np.concatenate((t_eval, more[(more >= 0) & (more <= t_end)]))
+        )
+        out[case] = solve(problem, t_end, method=method, t_eval=t_eval, **options)
+    return out
+
+
+def measure_runs(
+    runs: Mapping[str, object],
+    params: PaperParams = PAPER,
+    ref: Mapping[str, pn.Number] | None = None,
+    **options,
+) -> dict[str, pn.Number]:
+    """The headline numbers of :func:`headline_rows` measured on ``runs``.
+
+    Parameters
+    ----------
+    runs : mapping
+        ``run_cases`` output: {"i": Solution, "i'": Solution, "ii": Solution} of one
+        method.
+    ref : mapping, optional
+        For a grid run: the exact solver's numbers (as returned here), which place
+        the fit windows. Required when the runs are not exact.
+    **options
+        Options of the extra runs that measure v0* (the same as the runs').
+
+    Returns
+    -------
+    dict of ``row.key`` to :class:`heapflow.paper_numbers.Number`
+    """
+    from ..solve import solve
+
+    method = runs["i"].method
+    mat = params.material
+    v0s = exact.empty_linear(mat, 1.0).critical_rate  # only to bracket the root
+
+    def run_linear(v0):
+        problem = Problem(material=mat, inflow=LinearInflow(v0=v0), initial=EmptyBed())
+        kw = {"nx": 2} if method == "exact" else options
+        return solve(problem, 1.0, method=method, t_eval=[0.5, 1.0], **kw)
+
+    out: dict[str, pn.Number] = {}
+    if method == "exact":
+        parts = {
+            "i": pn.exact_case_i(runs["i"], n_max=8),
+            "i'": pn.exact_case_linear(runs["i'"]),
+            "ii": pn.exact_case_ii(runs["ii"]),
+        }
+        lo, hi, rtol = v0s / 10, v0s * 10, 1e-13
+    else:
+        if ref is None:
+            raise ValueError("ref (the exact solver's numbers) is required for grid")
+        ref_i = {k[2:]: v.value for k, v in ref.items() if k.startswith("i:")}
+        ref_ii = {k[3:]: v.value for k, v in ref.items() if k.startswith("ii:")}
+        parts = {
+            "i": pn.grid_case_i(runs["i"], ref_i),
+            "i'": pn.grid_case_linear(runs["i'"]),
+            "ii": pn.grid_case_ii(runs["ii"], ref_ii),
+        }
+        lo, hi, rtol = v0s / 2, v0s * 2, 1e-4
+    for case, numbers in parts.items():
+        for name, number in numbers.items():
+            out[f"{case}:{name}"] = number
+    try:
+        v0, n_runs = pn.critical_rate(run_linear, lo, hi, rtol=rtol)
+    except ValueError:
+        v0, n_runs = None, 0
+    out["i':v0*"] = pn.Number(
+        v0,
+        f"root of log(int r / int h) in log v0 by Brent's method, over {n_runs} "
+        f"short {method} runs of case (i')",
+    )
+    return out
+
+
+def table_records(
+    rows: list[Row], measured: Mapping[str, Mapping[str, pn.Number] | None]
+) -> list[dict]:
+    """The table as plain records (written to ``numbers.json``)."""
+    out = []
+    for row in rows:
+        rec = {
+            "case": row.case,
+            "name": row.name,
+            "source": row.ref,
+            "closed": row.closed,
+            "grid_rtol": row.grid_rtol,
+        }
+        for method in ("exact", "grid"):
+            table = measured.get(method) or {}
+            number = table.get(row.key)
+            rec[method] = None if number is None else number.value
+            rec[f"how_{method}"] = None if number is None else number.how
+        out.append(rec)
+    return out
 
 
 # -------------------------------------------------------------------------- html
 
 
 def _num(x: float | None) -> str:
-    return DASH if x is None else f"{x:.6g}"
+    return DASH if x is None else f"{x:.10g}"
 
 
 def _diff(a: float | None, b: float) -> str:
@@ -300,7 +313,7 @@ def _diff(a: float | None, b: float) -> str:
 def render_html(
     figures: list[dict],
     rows: list[Row],
-    measured: dict[str, dict[str, float | None] | None],
+    measured: Mapping[str, Mapping[str, pn.Number] | None],
     movies: list[tuple[str, str]],
     params: PaperParams,
     notes: list[str],
@@ -312,9 +325,9 @@ def render_html(
     figures : list of dict
         Each with ``n``, ``title``, ``caption``, ``png`` (bytes) and ``files``.
     rows : list of Row
-    measured : dict
-        ``measured[method][row.name + case]`` values, or ``measured[method] = None``
-        when the method is not available.
+    measured : mapping
+        ``measured[method][row.key]`` a :class:`heapflow.paper_numbers.Number`, or
+        ``measured[method] = None`` when the method is not available.
     movies : list of (file name, caption)
     params : PaperParams
     notes : list of str
@@ -354,29 +367,56 @@ def render_html(
         out.append("</ul>")
     out.append("<h2>Headline numbers</h2>")
     out.append(
-        "<p>Closed form: the formulas of the paper. Exact / grid: measured on a run "
-        f"of <code>heapflow.solve(..., method=...)</code>; {DASH} where that solver "
-        "is not available yet or the number cannot be measured on its output.</p>"
+        "<p>Closed form: the formulas of the paper (with ERRATA.md). Exact / grid: "
+        "read off runs of <code>heapflow.solve(..., method=...)</code> without "
+        "using the closed forms; the last column says how (the notes below the "
+        f"table). {DASH}: the solver is not available or the number cannot be "
+        "measured on its output. The grid runs use the default options of "
+        "<code>heapflow run</code>; <i>grid tol.</i> is the relative tolerance the "
+        "tests hold the grid column to. The exact column is tested to 1e-10.</p>"
     )
     out.append(
         "<table><tr><th>case</th><th>quantity</th><th>source</th><th>closed form</th>"
         "<th>exact solver</th><th>exact - closed</th><th>grid solver</th>"
-        "<th>grid - closed</th></tr>"
+        "<th>grid - closed</th><th>grid tol.</th><th>how</th></tr>"
     )
+    notes_how: dict[tuple[str, str], str] = {}
+
+    def ref(method: str, number) -> str:
+        if number is None:
+            return ""
+        key = (method, number.how)
+        if key not in notes_how:
+            n = sum(m == method for m, _ in notes_how) + 1
+            notes_how[key] = f"{method[0].upper()}{n}"
+        tag = notes_how[key]
+        return f"<a href='#how-{tag}'>{tag}</a>"
+
     for row in rows:
-        key = row.case + ":" + row.name
-        vals = {}
+        vals, numbers = {}, {}
         for method in ("exact", "grid"):
             table = measured.get(method)
-            vals[method] = None if table is None else table.get(key)
+            numbers[method] = None if table is None else table.get(row.key)
+            vals[method] = None if numbers[method] is None else numbers[method].value
+        how = " ".join(
+            filter(None, (ref("exact", numbers["exact"]), ref("grid", numbers["grid"])))
+        )
         out.append(
             f"<tr><td class='l'>{esc(row.case)}</td><td class='l'>{esc(row.name)}</td>"
             f"<td class='l'>{esc(row.ref)}</td><td>{_num(row.closed)}</td>"
             f"<td>{_num(vals['exact'])}</td><td>{_diff(vals['exact'], row.closed)}</td>"
             f"<td>{_num(vals['grid'])}</td><td>{_diff(vals['grid'], row.closed)}</td>"
-            "</tr>"
+            f"<td>{row.grid_rtol:.0%}</td><td class='l'>{how}</td></tr>"
         )
     out.append("</table>")
+    if notes_how:
+        out.append("<h3>How the solver columns were measured</h3><ul>")
+        for (method, text), tag in notes_how.items():
+            out.append(
+                f"<li id='how-{tag}'><b>{tag}</b> ({esc(method)} solver): "
+                f"{esc(text)}.</li>"
+            )
+        out.append("</ul>")
     if notes:
         out.append("<h2>Notes</h2><ul>")
         out += [f"<li>{esc(n)}</li>" for n in notes]

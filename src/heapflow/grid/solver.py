@@ -18,7 +18,7 @@ import numpy as np
 
 from ..diagnostics import foot, kinks, wall_extrapolate
 from ..events import Event, EventKind
-from ..params import Problem
+from ..params import Model, Problem
 from ..physics import deposit_slope, layer_width
 from ..solution import Solution
 
@@ -32,6 +32,7 @@ SCHEMES: dict[str, tuple[int, float, float]] = {
     "muscl": (2, 0.5, 0.5),
 }
 
+_PAPER_MODEL = Model()
 _GUARD = 8  # empty cells kept between the foot's reach and the left end
 _GAUSS = np.polynomial.legendre.leggauss(3)
 
@@ -221,6 +222,15 @@ def solve_grid(
     """
     if not isinstance(problem, Problem):
         raise ValueError(f"problem = {problem!r}; a heapflow.Problem is required")
+    if problem.model != _PAPER_MODEL:
+        # The options beyond the paper have their own driver (docs/beyond.md); the
+        # paper's path below is left exactly as it was.
+        from .models import solve_models
+
+        return solve_models(
+            problem, t_end, t_eval, dx=dx, scheme=scheme, cfl=cfl, inflow=inflow,
+            n_record=n_record, backend=backend,
+        )  # fmt: skip
     t_end, te = _check_times(t_end, t_eval)
     if scheme not in SCHEMES:
         raise ValueError(
@@ -452,19 +462,18 @@ def solve_grid(
 def char_substeps(nu_u: float) -> int:
     """Sub-steps k for h's characteristic shift of ``nu_u`` cells per step.
 
-    A shift by a whole number of cells in both fields (r moves exactly one cell)
-    would split the grid into two interleaved sublattices that never exchange
-    information: an odd-even staircase in h and a noisy r. So s = nu_u / k is kept
-    away from whole numbers; below 0.8 of a cell one sub-step always mixes
-    neighbours.
+    Each sub-step moves h by s = nu_u / k <= 0.9 of a cell, so its information
+    climbs at most one cell at a time, as it arrives at the front (a larger shift
+    samples the deposit laid down behind the front only every nu_u cells: a staircase
+    in h with that period, and a noisy r). And s is kept at least 0.2 of a cell
+    away from a whole cell: r moves exactly one cell per step, and an exact shift of
+    h too would split the grid into two interleaved sublattices that never exchange
+    information (the odd-even staircase of pitfall 3).
     """
-    if nu_u < 0.8:
-        return 1
-    for k in range(1, 9):
-        f = (nu_u / k) % 1.0
-        if 0.2 <= f <= 0.8:
-            return k
-    return 1
+    k = max(1, math.ceil(nu_u / 0.9))
+    while nu_u / k > 0.8 and abs(nu_u / k - round(nu_u / k)) < 0.2:
+        k += 1
+    return k
 
 
 def _centres(n: int, dx: float) -> np.ndarray:

@@ -60,7 +60,7 @@ class ExactRun:
             raise ValueError(
                 "method='exact' needs a continuous pile, but the TablePile starts "
                 f"with a vertical step at x = {xs[0]!r} (h = {hs[0]!r}); add a node "
-                "with h = 0 downhill of it"
+                "with h = 0 downhill of it, or use method='grid'"
             )
         self.scale_x = max(1.0, max(abs(x) for x in xs))
         self.snapshots: list[_Snapshot] = []

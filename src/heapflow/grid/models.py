@@ -1,0 +1,385 @@
+"""Driver of the grid solver for the model options beyond the paper.
+
+:func:`solve_grid` hands a :class:`~heapflow.params.Problem` whose ``model`` is not
+the paper's to :func:`solve_models`; the paper's path in :mod:`.solver` is not
+touched. The options (``heapflow.Model``) and their equations, with the exact
+solutions the tests use, are in ``docs/beyond.md``:
+
+- exchange ``"thin"``: rate gamma r (h_x - theta_f) instead of v_u (h_x - theta_f);
+- velocity ``"linear"``: v(r) = g r / 2 (flux g r^2 / 2), Godunov scheme;
+- geometry ``"axisymmetric"``: a cone fed at the edge of a disk of radius a, with
+  rho = a - x; area-weighted cells, so (rho (h + r))_t = (rho v r)_x exactly;
+- ``far_wall = L``: a silo closed at x = -L (no flux; rolling grains stop there).
+
+The kernels are in :mod:`._kernels_models` (grid layout drawn there), their NumPy
+twins in :mod:`._reference_models`.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from ..diagnostics import foot, wall_extrapolate
+from ..params import Problem
+from ..physics import deposit_slope, layer_width
+from ..solution import Solution
+from .solver import (
+    _GUARD,
+    _call_inflow,
+    _cell_means,
+    _centres,
+    _check_positive,
+    _check_times,
+    _events,
+    _inflow_means,
+    _initial_extent,
+    char_substeps,
+)
+
+__all__ = ["MODEL_SCHEMES", "model_weights", "solve_models"]
+
+#: Schemes of the model options: "characteristic" for a constant v, "godunov" for
+#: v(r) = g r / 2 (the default "characteristic" is mapped to it).
+MODEL_SCHEMES = ("characteristic", "godunov")
+
+
+def model_weights(n: int, dx: float, feed_radius: float | None):
+    """Cell and face area weights of the grid [L or -].
+
+    Returns
+    -------
+    wc, wf : ndarray, shape (n + 1,)
+        Planar (``feed_radius`` None): ones. Axisymmetric: wc[i] = rho_i = a - x_i
+        (cell centres), wc[n] = a; wf[i] = rho at face i-1/2, wf[n] = a (the disk
+        edge). The content of cell i per radian is wc[i] * dx * (cell average).
+    """
+    if feed_radius is None:
+        return np.ones(n + 1), np.ones(n + 1)
+    a = float(feed_radius)
+    wc = np.append(a - _centres(n, dx), a)
+    wf = a + dx * (n - np.arange(n + 1, dtype=float))
+    return wc, wf
+
+
+def _load(backend: str):
+    if backend == "numpy":
+        from . import _reference_models
+
+        return _reference_models
+    from . import _kernels_models
+
+    return _kernels_models
+
+
+def solve_models(
+    problem: Problem,
+    t_end: float,
+    t_eval=None,
+    *,
+    dx: float | None = None,
+    scheme: str = "characteristic",
+    cfl: float | None = None,
+    inflow: Callable[[np.ndarray], np.ndarray] | None = None,
+    n_record: int = 2001,
+    backend: str = "numba",
+) -> Solution:
+    """Solve ``problem`` with its model options on [0, t_end] by finite volumes.
+
+    Parameters
+    ----------
+    problem : Problem
+        With ``problem.model`` any :class:`~heapflow.params.Model`.
+    t_end : float
+        Final time [T], > 0.
+    t_eval : array_like, optional
+        Sorted output times [T] in [0, t_end]; default 101 equally spaced.
+    dx : float, optional
+        Cell width [L]; default the layer width (Eq. e8, with v_u -> gamma r0 for
+        thin flow) over 40, at most 1/200 of the expected extent. With a far wall
+        dx is rounded down so that L / dx is a whole number of cells.
+    scheme : {"characteristic", "godunov"}
+        "characteristic" (constant v): r shifts one cell per step, dt = dx / v.
+        "godunov" (v(r) = g r / 2, chosen automatically for it): upwind flux,
+        dt = cfl dx / (g max r).
+    cfl : float, optional
+        Godunov only: g max(r) dt / dx in (0, 1], default 0.5.
+    inflow : callable, optional
+        r0(t) [L], replacing ``problem.inflow``.
+    n_record : int
+        Equally spaced record times of the foot and h(0, t) (>= 3).
+    backend : {"numba", "numpy"}
+        Compiled kernels or their NumPy twins.
+
+    Returns
+    -------
+    Solution
+        ``x`` are cell centres (x <= 0; rho = a - x for the cone). ``front`` is
+        the foot's x (planar) or its radius rho_f = a - x_f (axisymmetric).
+        ``diagnostics['total']`` and ``['poured']`` are areas [L^2] (planar) or
+        volumes 2 pi int rho (h + r) d rho [L^3] (axisymmetric).
+
+    Raises
+    ------
+    ValueError
+        For a scheme or option that does not fit the model.
+    """
+    model = problem.model
+    t_end, te = _check_times(t_end, t_eval)
+    linear = model.velocity == "linear"
+    if scheme not in MODEL_SCHEMES:
+        raise ValueError(
+            f"scheme = {scheme!r}; the model options (Model = {model!r}) support "
+            "'characteristic' (constant v) and 'godunov' (v(r) = g r / 2) only"
+        )
+    if linear:
+        scheme = "godunov"
+    elif scheme == "godunov":
+        raise ValueError(
+            "scheme = 'godunov' is for Model(velocity='linear'); a constant v uses "
+            "'characteristic'"
+        )
+    if scheme == "characteristic":
+        if cfl is not None and cfl != 1.0:
+            raise ValueError(
+                f"cfl = {cfl!r}; scheme 'characteristic' takes no cfl (dt = dx/v)"
+            )
+        cfl = 1.0
+    else:
+        cfl = 0.5 if cfl is None else _check_positive("cfl", cfl, "0 < cfl <= 1")
+        if cfl > 1.0:
+            raise ValueError(f"cfl = {cfl!r}; scheme 'godunov' needs 0 < cfl <= 1")
+    if inflow is not None and not callable(inflow):
+        raise ValueError(f"inflow = {inflow!r}; a callable t -> r0(t) is required")
+    if backend not in ("numba", "numpy"):
+        raise ValueError(f"backend = {backend!r}; allowed: 'numba', 'numpy'")
+    n_record = int(n_record)
+    if n_record < 3:
+        raise ValueError(f"n_record = {n_record!r}; it must be >= 3")
+    if te is None:
+        te = np.linspace(0.0, t_end, 101)
+
+    mat = problem.material
+    v, th = mat.v, mat.theta_f
+    thin = model.exchange == "thin"
+    vu, gam = (0.0, float(model.gamma)) if thin else (mat.v_u, 0.0)
+    g = float(model.g) if linear else 0.0
+    a = model.feed_radius  # None for planar
+    wall_l = model.far_wall
+    wall = 0 if wall_l is None else 1
+
+    probe = np.linspace(0.0, t_end, 257)
+    r_probe = (
+        _call_inflow(inflow, probe)
+        if inflow is not None
+        else problem.inflow.thickness(probe)
+    )
+    r_scale = float(np.max(r_probe))
+    r_mean = float(np.mean(r_probe))
+    speed = 0.5 * g * max(r_scale, 1e-300) if linear else v  # front speed bound
+    extent0 = _initial_extent(problem)
+    if wall_l is not None:
+        if extent0 > wall_l:
+            raise ValueError(
+                f"the initial pile reaches x = {-extent0!r}, beyond the far wall at "
+                f"x = {-wall_l!r}"
+            )
+        length = wall_l
+    else:
+        flux = 0.5 * g * r_mean**2 if linear else v * r_mean
+        mass = problem.initial_mass() + flux * t_end
+        slope = deposit_slope(mat) if not thin else 0.5 * th
+        if a is None:
+            reach = math.sqrt(2.0 * mass / slope)
+        else:
+            reach = (6.0 * a * mass / slope) ** (1.0 / 3.0)
+        length = extent0 + min(speed * t_end, 1.5 * reach)
+    if dx is None:
+        guesses = [max(length, 1e-12) / 200.0]
+        if r_scale > 0.0:
+            eff = mat if not thin else type(mat)(v=v, v_u=gam * r_scale, theta_f=th)
+            guesses.append(layer_width(eff, r_scale) / 40.0)
+        dx = min(guesses)
+    else:
+        dx = _check_positive("dx", dx, "the cell width must be finite and > 0")
+    if wall_l is not None:
+        n_cells = max(2, math.ceil(wall_l / dx - 1e-9))
+        dx = wall_l / n_cells
+    else:
+        n_cells = max(math.ceil(length / dx) + _GUARD, 2 * _GUARD)
+
+    kern = _load(backend)
+    t0_cpu, t0_wall = time.process_time(), time.perf_counter()
+    faces = dx * np.arange(-n_cells, 1, dtype=float)
+    h = _cell_means(problem, faces)
+    r = np.zeros(n_cells)
+    wc, wf = model_weights(n_cells, dx, a)
+    # 2 pi per radian for the cone: totals are volumes.
+    scale = dx * (2.0 * math.pi if a is not None else 1.0)
+    mass0 = float(np.dot(wc[:-1], h) * scale)
+    wall_w = float(wf[-1]) * (2.0 * math.pi if a is not None else 1.0)
+    work = [np.empty(n_cells) for _ in range(3)]
+    k_thick = 0 if thin else char_substeps(vu / v)
+
+    stops = np.unique(np.concatenate((te, np.linspace(0.0, t_end, n_record))))
+    te_set = {float(s) for s in te}
+    out_r, out_h, out_n = [], [], []
+    rec_t, rec_front, rec_wall = [], [], []
+    poured = 0.0
+    total_steps = 0
+    grown = 0
+
+    def front_of(rr, hh) -> float:
+        xf = foot(_centres(rr.size, dx), rr + hh)
+        return xf if a is None else a - xf
+
+    def record(t_now, rr, hh):
+        rec_t.append(t_now)
+        rec_front.append(front_of(rr, hh))
+        rec_wall.append(float(wall_extrapolate(hh)))
+
+    def output(t_now, rr, hh, poured_now):
+        out_r.append(rr.copy())
+        out_h.append(hh.copy())
+        out_n.append((t_now, poured_now))
+
+    def grow(rr, hh, dt_chunk, spd):
+        nonlocal wc, wf, work, grown
+        if wall:
+            return rr, hh
+        reach = spd * dt_chunk / dx + 1 + _GUARD
+        first = np.flatnonzero((rr + hh) > 0.0)
+        lead = int(first[0]) if first.size else rr.size
+        if lead < reach:
+            add = max(rr.size, math.ceil(reach - lead) + _GUARD)
+            rr = np.concatenate((np.zeros(add), rr))
+            hh = np.concatenate((np.zeros(add), hh))
+            wc, wf = model_weights(rr.size, dx, a)
+            work = [np.empty(rr.size) for _ in range(3)]
+            grown += 1
+        return rr, hh
+
+    record(0.0, r, h)
+    if 0.0 in te_set:
+        output(0.0, r, h, 0.0)
+    t_step = 0.0
+    dt_full = dx / v
+    for t_next in stops[stops > 0.0]:
+        if scheme == "characteristic":
+            r, h = grow(r, h, t_next - t_step, v)
+            n_full = math.floor((t_next - t_step) / dt_full * (1.0 + 1e-12))
+            if n_full > 0:
+                edges = t_step + dt_full * np.arange(n_full + 1)
+                r_in = _inflow_means(problem, inflow, edges)
+                kern.model_char_advance(
+                    r, h, r_in, v, vu, gam, th * dx, k_thick, wc, wall, *work
+                )
+                poured += wall_w * v * dt_full * float(r_in.sum())
+                total_steps += n_full
+                t_step = float(edges[-1])
+            rest = t_next - t_step
+            rr, hh, extra = r, h, 0.0
+            if rest > 1e-12 * dt_full:
+                frac = v * rest / dx
+                r_in1 = _inflow_means(problem, inflow, np.array([t_step, t_next]))
+                rr, hh = np.empty(r.size), np.empty(r.size)
+                k1 = 0 if thin else char_substeps(frac * vu / v)
+                kern.model_char_step(
+                    r, h, float(r_in1[0]), frac, v, vu, gam, th * dx, k1, wc, wall,
+                    rr, hh, work[2],
+                )  # fmt: skip
+                extra = wall_w * v * rest * float(r_in1[0])
+        elif t_next - t_step > 1e-13 * t_end:
+            t_now = t_step
+            span = t_next - t_now
+            probe_in = _inflow_means(problem, inflow, np.linspace(t_now, t_next, 9))
+            r_max = max(float(r.max()) if r.size else 0.0, float(probe_in.max()))
+            n_steps = 1
+            if r_max > 0.0:
+                n_steps = max(1, math.ceil(span * g * r_max / (cfl * dx)))
+            dt = span / n_steps
+            r, h = grow(r, h, span, g * max(r_max, 1e-300))
+            edges = t_now + dt * np.arange(n_steps + 1)
+            edges[-1] = t_next
+            r_in = _inflow_means(problem, inflow, edges)
+            kern.model_flux_advance(
+                r, h, r_in, dt / dx, g, vu, gam, th * dx, wc, wf, wall, *work
+            )
+            if not g * float(r.max()) * dt / dx <= 1.0:
+                raise ValueError(
+                    f"at t = {t_next!r} the rolling layer outgrew the step "
+                    f"(g max(r) dt/dx = {g * float(r.max()) * dt / dx:.3g} > 1, "
+                    "erosion of a steep pile); use a smaller cfl"
+                )
+            poured += wall_w * dt * float(np.sum(0.5 * g * r_in * r_in))
+            total_steps += n_steps
+            t_step = float(t_next)
+            rr, hh, extra = r, h, 0.0
+        else:
+            rr, hh, extra = r, h, 0.0
+        t_now = float(t_next)
+        record(t_now, rr, hh)
+        if t_now in te_set:
+            output(t_now, rr, hh, poured + extra)
+
+    cpu = time.process_time() - t0_cpu
+    wall_s = time.perf_counter() - t0_wall
+    n_final = r.size
+    x = _centres(n_final, dx)
+    wc, _ = model_weights(n_final, dx, a)
+    R = np.zeros((len(out_r), n_final))
+    H = np.zeros((len(out_h), n_final))
+    for j, (rr, hh) in enumerate(zip(out_r, out_h, strict=True)):
+        R[j, n_final - rr.size :] = rr
+        H[j, n_final - hh.size :] = hh
+    t_out = np.array([s for s, _ in out_n])
+    total = (R + H) @ wc[:-1] * scale
+    poured_out = mass0 + np.array([b for _, b in out_n])
+    front = np.array([front_of(R[j], H[j]) for j in range(t_out.size)])
+    diagnostics = {
+        "wall_height": wall_extrapolate(H),
+        "total": total,
+        "poured": poured_out,
+        "mass_defect": total - poured_out,
+    }
+    events = _events(np.array(rec_t), np.array(rec_front), np.array(rec_wall))
+    options: dict[str, Any] = {
+        "dx": dx,
+        "scheme": scheme,
+        "cfl": cfl,
+        "n_record": n_record,
+        "backend": backend,
+        "inflow": "problem" if inflow is None else "callable",
+        "model": repr(model),
+    }
+    stats = {
+        "steps": total_steps,
+        "cells": n_final,
+        "cell_updates": int(total_steps) * n_final,
+        "cpu_time": cpu,
+        "wall_time": wall_s,
+        "grown": grown,
+        "dt_max": dt_full if scheme == "characteristic" else float("nan"),
+        "record_t": np.array(rec_t),
+        "record_front": np.array(rec_front),
+        "record_wall": np.array(rec_wall),
+    }
+    return Solution(
+        t=t_out,
+        x=x,
+        r=R,
+        h=H,
+        front=front,
+        events=events,
+        diagnostics=diagnostics,
+        problem=problem,
+        method="grid",
+        options=options,
+        status=0,
+        message=f"grid solver ({scheme}, {model!r}) reached t_end = {t_end!r}",
+        stats=stats,
+    )

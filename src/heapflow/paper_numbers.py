@@ -1,0 +1,624 @@
+"""The paper's headline numbers, measured on a solver's own output.
+
+Each function takes a :class:`heapflow.Solution` of one of the paper's cases and
+returns ``{name: Number}``, with names such as ``"t_3"``, ``"x_2"``,
+``"theta_h/theta_f (m=1)"`` shared by :mod:`heapflow.figures.report`. Nothing here
+calls :mod:`heapflow.exact`: the numbers are read off the run, so comparing them with
+the closed forms is a test of the solver.
+
+- ``exact_case_*``: for ``method="exact"``. Event times are the n-th event of a given
+  :class:`~heapflow.events.EventKind` in time order (the solver's events carry kinds,
+  not the paper's labels); positions, heights and slopes come from the dense output
+  ``sol.sol(t)`` (exact piecewise-linear profiles).
+- ``grid_case_*``: for ``method="grid"`` (or any Solution with arrays only). Event
+  times are corners of the front trajectory and of the wall height h(0, t), found by
+  intersecting straight-line fits on either side; slopes are least-squares fits of the
+  cell averages. The fit windows are placed with reference event times (those the
+  exact solver measured), since the grid's own event detection is weak.
+- :func:`critical_rate`: v0* of case (i'), the input rate at which as many grains
+  roll as rest, as the root of log(int r / int h) over runs of any solver.
+
+NumPy (and SciPy's ``brentq``) only; no plotting.
+
+References
+----------
+Dorogovtsev & Mendes, Phys. Rev. E 61, 2909 (2000), Eqs. (e6)-(e13), (i2), (i5),
+(e13001)-(e13004).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from .events import EventKind
+
+__all__ = [
+    "Number",
+    "critical_rate",
+    "event_times",
+    "exact_case_i",
+    "exact_case_ii",
+    "exact_case_linear",
+    "foot_of",
+    "grid_case_i",
+    "grid_case_ii",
+    "grid_case_linear",
+    "line_corner",
+    "rolling_over_static",
+]
+
+
+@dataclass(frozen=True, slots=True)
+class Number:
+    """A measured value and one line saying how it was measured.
+
+    ``value`` is None when the run does not contain what is needed (too short, an
+    event missing).
+    """
+
+    value: float | None
+    how: str
+
+
+# ------------------------------------------------------------------ helpers
+
+
+def event_times(sol, kinds: EventKind | Sequence[EventKind]) -> list[float]:
+    """Times [T] of the events of the given kind(s), sorted, coincident ones merged.
+
+    Two events of the listed kinds at the same instant (within 1e-12 relative, e.g.
+    a break reaching the front as the front stops) count once.
+    """
+    if isinstance(kinds, EventKind):
+        kinds = (kinds,)
+    ts = sorted(float(e.t) for e in sol.events if e.kind in kinds)
+    out: list[float] = []
+    for t in ts:
+        if out and abs(t - out[-1]) <= 1e-12 * max(1.0, abs(t)):
+            continue
+        out.append(t)
+    return out
+
+
+def _nth(ts: Sequence[float], n: int) -> float | None:
+    """The n-th (1-based) entry, or None."""
+    return float(ts[n - 1]) if 1 <= n <= len(ts) else None
+
+
+def foot_of(r, h) -> float:
+    """Foot of the pile [L] from exact profiles: the leftmost x with h + r > 0.
+
+    Parameters
+    ----------
+    r, h : PiecewiseLinear
+        Rolling thickness and static height [L].
+    """
+    u = h + r
+    x, y = np.asarray(u.x), np.asarray(u.y)
+    scale = max(float(np.max(np.abs(y))), 1e-300)
+    wet = np.flatnonzero(y > 1e-12 * scale)
+    if wet.size == 0:
+        return float(x[-1])
+    i = int(wet[0])
+    # A jump (repeated node) is the foot itself; else the ramp starts at the node
+    # before the first wet one.
+    return float(x[i] if i == 0 or x[i - 1] == x[i] else x[i - 1])
+
+
+def _dense_foot(sol, t: float) -> float:
+    return foot_of(*sol.sol(t))
+
+
+def _chord_speed(f: Callable[[float], float], t_a: float, t_b: float) -> float:
+    """-dx/dt of the front between t_a and t_b [L/T] (positive downhill)."""
+    return -(f(t_b) - f(t_a)) / (t_b - t_a)
+
+
+def rolling_over_static(sol, t: float | None = None) -> float:
+    """int r dx / int h dx at time ``t`` (the last output time by default) [-].
+
+    Exact profiles are integrated exactly when ``sol`` has dense output; otherwise
+    the cell averages are summed.
+    """
+    if sol.dense is not None:
+        r, h = sol.sol(float(sol.t[-1]) if t is None else t)
+        return float(r.integral()) / float(h.integral())
+    i = -1 if t is None else int(np.argmin(np.abs(np.asarray(sol.t) - t)))
+    return float(np.sum(sol.r[i])) / float(np.sum(sol.h[i]))
+
+
+def _fit(t: np.ndarray, y: np.ndarray, lo: float, hi: float) -> tuple[float, float]:
+    sel = (t > lo) & (t < hi)
+    if sel.sum() < 3:
+        raise ValueError(f"fewer than 3 samples on ({lo!r}, {hi!r})")
+    slope, icpt = np.polyfit(t[sel], y[sel], 1)
+    return float(slope), float(icpt)
+
+
+def line_corner(
+    t,
+    y,
+    left: tuple[float, float],
+    right: tuple[float, float],
+    trim: float = 0.2,
+) -> tuple[float, float]:
+    """Corner of a sampled signal that is straight on two adjacent intervals.
+
+    Straight lines are fitted to ``y(t)`` on the middle ``1 - 2 trim`` of ``left =
+    (a, b)`` and of ``right = (b', c)``; their intersection is the corner. The
+    smearing of a numerical solution right at the corner does not bias it.
+
+    Parameters
+    ----------
+    t, y : array_like
+        Sorted sample times [T] and values (a position or a height [L]).
+    left, right : (float, float)
+        Intervals [T] on which the signal is straight.
+    trim : float
+        Fraction cut from each end of each interval [-].
+
+    Returns
+    -------
+    (t_corner, y_corner)
+
+    Raises
+    ------
+    ValueError
+        If an interval holds fewer than 3 samples or the two lines are parallel.
+    """
+    t = np.asarray(t, dtype=float)
+    y = np.asarray(y, dtype=float)
+    (a, b), (b2, c) = left, right
+    sl, cl = _fit(t, y, a + trim * (b - a), b - trim * (b - a))
+    sr, cr = _fit(t, y, b2 + trim * (c - b2), c - trim * (c - b2))
+    if sl == sr:
+        raise ValueError("parallel lines: no corner")
+    tc = (cr - cl) / (sl - sr)
+    return float(tc), float(sl * tc + cl)
+
+
+def _traces(sol) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(t, front, wall height) at the finest times the run recorded them."""
+    stats = getattr(sol, "stats", {}) or {}
+    if "record_t" in stats:
+        return (
+            np.asarray(stats["record_t"], dtype=float),
+            np.asarray(stats["record_front"], dtype=float),
+            np.asarray(stats["record_wall"], dtype=float),
+        )
+    return (
+        np.asarray(sol.t, dtype=float),
+        np.asarray(sol.front, dtype=float),
+        np.asarray(sol.diagnostics["wall_height"], dtype=float),
+    )
+
+
+def _slope_fit(sol, t: float, field: str, x_lo: float, x_hi: float) -> float:
+    """Least-squares slope of h (or h + r) over x_lo < x < x_hi at the output time
+    nearest ``t`` [-]."""
+    i = int(np.argmin(np.abs(np.asarray(sol.t) - t)))
+    x = np.asarray(sol.x)
+    y = np.asarray(sol.h[i]) + (np.asarray(sol.r[i]) if field == "h+r" else 0.0)
+    return _fit(x, y, x_lo, x_hi)[0]
+
+
+def _safe(f: Callable[[], float | None]) -> float | None:
+    try:
+        value = f()
+    except (ValueError, IndexError, KeyError, TypeError, ZeroDivisionError):
+        return None
+    return None if value is None or not math.isfinite(value) else float(value)
+
+
+def _wall_h(sol, t: float) -> float:
+    return float(sol.sol(t)[1](0.0))
+
+
+# ------------------------------------------------------------ exact: case (i)
+
+
+def _case_i_times(sol) -> dict[int, float]:
+    """t_n of case (i) from the event kinds: odd n, the jump vanishing (n = 1) or a
+    downhill break reaching the front; even n, a break reaching the wall."""
+    odd = event_times(sol, (EventKind.JUMP_VANISHES, EventKind.BREAK_REACHES_FRONT))
+    even = event_times(sol, EventKind.BREAK_REACHES_WALL)
+    out = {0: 0.0}
+    for m, t in enumerate(odd, start=1):
+        out[2 * m - 1] = t
+    for m, t in enumerate(even, start=1):
+        out[2 * m] = t
+    return out
+
+
+def exact_case_i(sol, n_max: int = 6, m_max: int = 3) -> dict[str, Number]:
+    """Headline numbers of case (i) on an exact run (empty bed, constant input).
+
+    Parameters
+    ----------
+    sol : Solution
+        ``method="exact"`` run of case (i), long enough to hold t_1 ... t_{n_max}
+        (and t_{2 m_max - 1}).
+    n_max : int
+        Event times t_1 ... t_{n_max}.
+    m_max : int
+        Front corners x_1 ... x_{m_max} and slopes m = 1 ... m_max.
+    """
+    th = sol.problem.material.theta_f
+    tn = _case_i_times(sol)
+    out: dict[str, Number] = {}
+    for n in range(1, n_max + 1):
+        what = (
+            "the jump at the front vanishes"
+            if n == 1
+            else "a downhill break reaches the front"
+            if n % 2
+            else "a break reaches the wall"
+        )
+        k = (n + 1) // 2
+        out[f"t_{n}"] = Number(tn.get(n), f"time of event no. {k} '{what}'")
+    xs = []
+    for m in range(1, m_max + 1):
+        t = tn.get(2 * m - 1)
+        x = _safe(lambda t=t: _dense_foot(sol, t))
+        xs.append(x)
+        out[f"x_{m}"] = Number(
+            x, f"foot of the dense profiles h + r at the measured t_{2 * m - 1}"
+        )
+    for m in range(1, m_max + 1):
+        # On (t_{2m-2}, t_{2m-1}) h is one straight piece from the front to the wall.
+        def slope(m=m):
+            t = 0.5 * (tn[2 * m - 2] + tn[2 * m - 1])
+            return sol.sol(t)[1].pieces()[-1][2] / th
+
+        out[f"theta_h/theta_f (m={m})"] = Number(
+            _safe(slope),
+            f"slope of the piece of h at the wall, midway between t_{2 * m - 2} and "
+            f"t_{2 * m - 1}",
+        )
+    for m in range(1, m_max):
+
+        def slope(m=m):
+            t = 0.5 * (tn[2 * m - 1] + tn[2 * m])
+            r, h = sol.sol(t)
+            return (h + r).pieces()[-1][2] / th
+
+        out[f"theta_h+r/theta_f wall (m={m})"] = Number(
+            _safe(slope),
+            f"slope of the piece of h + r at the wall, midway between t_{2 * m - 1} "
+            f"and t_{2 * m}",
+        )
+    good = [x for x in xs if x is not None]
+    out["layer period L"] = Number(
+        float(np.mean(-np.diff(good))) if len(good) >= 2 else None,
+        "mean spacing of the front's corners x(t_{2m-1}) on the dense output",
+    )
+
+    def thickness():
+        hw = [_wall_h(sol, tn[2 * m]) for m in range(1, m_max + 1) if 2 * m in tn]
+        return float(np.mean(np.diff(hw))) if len(hw) >= 2 else None
+
+    out["layer thickness"] = Number(
+        _safe(thickness), "mean rise of h(0, t) between successive t_{2m}"
+    )
+
+    def v_d():
+        t1, t3 = tn[1], tn[3]
+        return _chord_speed(
+            lambda t: _dense_foot(sol, t), t1 + 0.25 * (t3 - t1), t3 - 0.25 * (t3 - t1)
+        )
+
+    out["v_d on (t_1, t_3)"] = Number(
+        _safe(v_d), "chord of the dense front between 1/4 and 3/4 of (t_1, t_3)"
+    )
+    return out
+
+
+# ----------------------------------------------------------- exact: case (ii)
+
+
+def _case_ii_times(sol) -> dict[str, float | None]:
+    """Case (ii) instants by the paper's labels, from the event kinds.
+
+    t_-1: the jump front reaches the foot of the pile. t_{2m-1}^- / t_{2m-1}: the m-th
+    stop / restart of the front. Breaks reaching the wall alternate t_0, t_2^-, t_2,
+    t_4^-, t_4, ... (Eq. e13001: t_{2m-2} < t_{2m}^- < t_{2m}).
+    """
+    stops = event_times(sol, EventKind.FRONT_STOPS)
+    restarts = event_times(sol, EventKind.FRONT_RESTARTS)
+    walls = event_times(sol, EventKind.BREAK_REACHES_WALL)
+    reach = event_times(sol, EventKind.FRONT_REACHES_PILE_BREAK)
+    out: dict[str, float | None] = {"t-1": _nth(reach, 1)}
+    for m in range(1, max(len(stops), len(restarts)) + 1):
+        out[f"t{2 * m - 1}-"] = _nth(stops, m)
+        out[f"t{2 * m - 1}"] = _nth(restarts, m)
+    for k, t in enumerate(walls, start=1):
+        label = "t0" if k == 1 else f"t{k // 2 * 2}" + ("-" if k % 2 == 0 else "")
+        out[label] = t
+    return out
+
+
+# The instants measured on case (ii); t_4^- and t_5^- only close fit windows.
+CASE_II_LABELS = ("t-1", "t1-", "t0", "t2-", "t1", "t2", "t3-", "t4-", "t3", "t5-")
+
+
+def case_ii_name(label: str) -> str:
+    """ "t2-" -> "t_2^-", the row name of a case (ii) instant."""
+    n = label[1:].rstrip("-")
+    return f"t_{n}" + ("^-" if label.endswith("-") else "")
+
+
+def exact_case_ii(sol) -> dict[str, Number]:
+    """Headline numbers of case (ii) on an exact run (critical pile, constant input).
+
+    The run should reach past t_5^- (the third stop of the front).
+    """
+    tl = _case_ii_times(sol)
+    out: dict[str, Number] = {}
+    how = {
+        "t-1": "first event 'front reaches a break of the static pile'",
+        "t0": "1st event 'a break reaches the wall'",
+        "t2-": "2nd event 'a break reaches the wall'",
+        "t2": "3rd event 'a break reaches the wall'",
+    }
+    for lab in CASE_II_LABELS:
+        m = (int(lab[1:].rstrip("-")) + 1) // 2
+        text = how.get(lab) or (
+            f"time of front stop no. {m}"
+            if lab.endswith("-")
+            else f"time of front restart no. {m}"
+        )
+        out[case_ii_name(lab)] = Number(tl.get(lab), text)
+    for m in (1, 2):
+        a, b = tl.get(f"t{2 * m - 1}-"), tl.get(f"t{2 * m - 1}")
+        out[f"motionless interval t_{2 * m - 1} - t_{2 * m - 1}^-"] = Number(
+            None if a is None or b is None else b - a,
+            f"front restart no. {m} minus front stop no. {m}",
+        )
+    return out
+
+
+# ---------------------------------------------------------- exact: case (i')
+
+
+def exact_case_linear(sol) -> dict[str, Number]:
+    """Front speed of case (i') on an exact run (empty bed, r0 = v0 t)."""
+    T = float(sol.t[-1])
+    v_d = _safe(lambda: _chord_speed(lambda t: _dense_foot(sol, t), T / 4, 3 * T / 4))
+    return {
+        "v_d at v0 = v0*": Number(
+            v_d, "chord of the dense front between t_end/4 and 3 t_end/4"
+        )
+    }
+
+
+def critical_rate(
+    run: Callable[[float], object],
+    v0_lo: float,
+    v0_hi: float,
+    *,
+    rtol: float = 1e-12,
+    max_runs: int = 60,
+) -> tuple[float, int]:
+    """v0* [L/T]: the input rate of case (i') at which int r = int h.
+
+    The root of log(int r / int h) in log v0, by Brent's method, over runs of
+    whatever solver ``run`` wraps. The ratio is the same at every time (the profiles
+    of case (i') are self-similar), so each run may be short.
+
+    Parameters
+    ----------
+    run : callable
+        ``run(v0) -> Solution`` of case (i') with input rate v0 [L/T].
+    v0_lo, v0_hi : float
+        A bracket [L/T]: rolling < static at v0_lo, rolling > static at v0_hi.
+    rtol : float
+        Relative tolerance on v0* [-].
+    max_runs : int
+        Largest number of runs.
+
+    Returns
+    -------
+    (v0*, number of runs)
+
+    Raises
+    ------
+    ValueError
+        If the bracket does not straddle the root.
+    """
+    from scipy.optimize import brentq
+
+    calls = 0
+
+    def f(logv):
+        nonlocal calls
+        calls += 1
+        return math.log(rolling_over_static(run(math.exp(logv))))
+
+    root = brentq(
+        f,
+        math.log(v0_lo),
+        math.log(v0_hi),
+        xtol=rtol,
+        rtol=4 * np.finfo(float).eps,
+        maxiter=max_runs,
+    )
+    return math.exp(root), calls
+
+
+# ---------------------------------------------------------------- grid runs
+
+
+def _ref(ref: Mapping[str, float], key: str) -> float:
+    value = ref[key]
+    if value is None:
+        raise KeyError(key)
+    return float(value)
+
+
+def grid_case_i(
+    sol, ref: Mapping[str, float], n_max: int = 6, m_max: int = 3
+) -> dict[str, Number]:
+    """Headline numbers of case (i) measured on the arrays of a run.
+
+    Parameters
+    ----------
+    sol : Solution
+        A run of case (i) with arrays (a grid run; any Solution works).
+    ref : mapping
+        Reference instants ``"t_1"`` ... ``"t_{n_max + 1}"`` [T] that place the fit
+        windows (the exact solver's measured values). The grid's numbers are the
+        corners of its own traces, so an error in ``ref`` moves a window, not the
+        result.
+    """
+    th = sol.problem.material.theta_f
+    t, front, wall = _traces(sol)
+    tr = {0: 0.0}
+    for n in range(1, n_max + 3):
+        if ref.get(f"t_{n}") is not None:
+            tr[n] = float(ref[f"t_{n}"])
+    out: dict[str, Number] = {}
+    corners: dict[int, tuple[float, float]] = {}
+    for n in range(1, n_max + 1):
+        # The front is straight between successive odd events, h(0, t) between
+        # successive even ones: t_n is a corner of the one or the other.
+        y = front if n % 2 else wall
+        c = None
+        if n in tr and n + 2 in tr:
+            window = (tr[max(n - 2, 0)], tr[n]), (tr[n], tr[n + 2])
+            c = _safe_pair(lambda y=y, w=window: line_corner(t, y, *w))
+        if c is not None:
+            corners[n] = c
+        trace = "front x_f(t)" if n % 2 else "wall height h(0, t)"
+        out[f"t_{n}"] = Number(
+            None if c is None else c[0],
+            f"corner of the grid {trace}: straight-line fits on the middle 60 % of "
+            "the adjacent intervals (bounded by the exact solver's event "
+            "times), intersected",
+        )
+    xs = []
+    for m in range(1, m_max + 1):
+        c = corners.get(2 * m - 1)
+        xs.append(None if c is None else c[1])
+        out[f"x_{m}"] = Number(xs[-1], "position of the same corner of x_f(t)")
+    for m in range(1, m_max + 1):
+
+        def slope(m=m):
+            t_s = 0.5 * (tr[2 * m - 2] + tr[2 * m - 1])
+            xf = float(np.interp(t_s, t, front))
+            return _slope_fit(sol, t_s, "h", 0.9 * xf, 0.1 * xf) / th
+
+        out[f"theta_h/theta_f (m={m})"] = Number(
+            _safe(slope),
+            "least-squares slope of the cell averages of h on 0.9 x_f < x < 0.1 x_f, "
+            "at the output time nearest the middle of the interval",
+        )
+    for m in range(1, m_max):
+
+        def slope(m=m):
+            t_s = 0.5 * (tr[2 * m - 1] + tr[2 * m])
+            v_u = sol.problem.material.v_u
+            xb = v_u * (t_s - tr[2 * m])  # the uphill break, still short of the wall
+            return _slope_fit(sol, t_s, "h+r", 0.8 * xb, 0.1 * xb) / th
+
+        out[f"theta_h+r/theta_f wall (m={m})"] = Number(
+            _safe(slope),
+            "least-squares slope of h + r between the uphill break and the wall "
+            "(0.8 x_b < x < 0.1 x_b)",
+        )
+    good = [x for x in xs if x is not None]
+    out["layer period L"] = Number(
+        float(np.mean(-np.diff(good))) if len(good) >= 2 else None,
+        "mean spacing of the corners x_m of the grid front",
+    )
+    walls = [corners[2 * m][1] for m in range(1, m_max + 1) if 2 * m in corners]
+    out["layer thickness"] = Number(
+        float(np.mean(np.diff(walls))) if len(walls) >= 2 else None,
+        "mean rise of h(0, t) between its successive corners",
+    )
+
+    def v_d():
+        return -_fit(t, front, *_middle(tr[1], tr[3], 0.2))[0]
+
+    out["v_d on (t_1, t_3)"] = Number(
+        _safe(v_d),
+        "least-squares speed of the grid front on the middle 60 % of (t_1, t_3)",
+    )
+    return out
+
+
+def _middle(a: float, b: float, trim: float) -> tuple[float, float]:
+    return a + trim * (b - a), b - trim * (b - a)
+
+
+def _safe_pair(f) -> tuple[float, float] | None:
+    try:
+        return f()
+    except (ValueError, IndexError, KeyError, TypeError):
+        return None
+
+
+def grid_case_ii(sol, ref: Mapping[str, float]) -> dict[str, Number]:
+    """Headline numbers of case (ii) measured on the arrays of a run.
+
+    ``ref`` holds reference instants by row name (``"t_-1"``, ``"t_1^-"``, ...,
+    ``"t_3"``, and ``"t_4^-"``, ``"t_5^-"`` to close the last windows), as measured
+    by the exact solver; they only place the fit windows.
+    """
+    t, front, wall = _traces(sol)
+    r = {k: float(v) for k, v in ref.items() if v is not None}
+    out: dict[str, Number] = {}
+    # The front: still at -d, then a jump at speed v, still, moving, still, moving.
+    front_seq = ["t_0s", "t_-1", "t_1^-", "t_1", "t_3^-", "t_3", "t_5^-"]
+    r.setdefault("t_0s", 0.0)
+    r.setdefault("t_end", float(t[-1]))
+    # The wall height is straight between t_0, t_2^-, t_2, t_4^-.
+    wall_seq = ["t_0s", "t_0", "t_2^-", "t_2", "t_4^-", "t_end"]
+    how_front = (
+        "corner of the grid front x_f(t): straight-line fits on the middle 60 % of "
+        "the adjacent intervals (bounded by the exact solver's event "
+        "times), intersected"
+    )
+    how_wall = (
+        "corner of the grid wall height h(0, t): straight-line fits on the middle "
+        "60 % of the adjacent intervals (bounded by the exact solver's event "
+        "times), intersected"
+    )
+    for seq, y, how, names in (
+        (front_seq, front, how_front, front_seq[1:-1]),
+        (wall_seq, wall, how_wall, ("t_0", "t_2^-", "t_2")),
+    ):
+        for i, name in enumerate(seq):
+            if name not in names:
+                continue
+            c = _safe_pair(
+                lambda i=i, seq=seq, y=y: line_corner(
+                    t, y, (r[seq[i - 1]], r[seq[i]]), (r[seq[i]], r[seq[i + 1]])
+                )
+            )
+            out[name] = Number(None if c is None else c[0], how)
+    for m in (1, 2):
+        a = out.get(f"t_{2 * m - 1}^-")
+        b = out.get(f"t_{2 * m - 1}")
+        va = None if a is None else a.value
+        vb = None if b is None else b.value
+        out[f"motionless interval t_{2 * m - 1} - t_{2 * m - 1}^-"] = Number(
+            None if va is None or vb is None else vb - va,
+            "difference of the two corners of the grid front that bound the plateau",
+        )
+    return out
+
+
+def grid_case_linear(sol) -> dict[str, Number]:
+    """Front speed of case (i') measured on the arrays of a run."""
+    t, front, _ = _traces(sol)
+    T = float(t[-1])
+    return {
+        "v_d at v0 = v0*": Number(
+            _safe(lambda: -_fit(t, front, 0.25 * T, 0.75 * T)[0]),
+            "least-squares speed of the grid front on (t_end/4, 3 t_end/4)",
+        )
+    }

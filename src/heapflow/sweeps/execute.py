@@ -1,0 +1,383 @@
+"""Running a sweep: one run on a worker, records on disk, serial or Dask loops.
+
+:func:`run_one` is the whole work of a run (solve, then compute the metrics) and is
+what a Dask worker executes; it never raises for a failing run but returns a record
+with status ``"failed"`` and the error. The client (this process) writes each
+record as ``runs/<hash>.json``, atomically (a temporary file, then
+:func:`os.replace`), so an interrupted write leaves no corrupt result, only a
+missing one; a finished run is never computed again for the same metrics.
+
+Dask is imported inside the functions, so the serial path works without it.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import math
+import os
+import sys
+import time
+import traceback
+import uuid
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from .._version import __version__
+from .metrics import MetricSpec, sample_times
+from .spec import Run, SweepError
+
+__all__ = [
+    "Executor",
+    "open_executor",
+    "read_records",
+    "run_one",
+    "write_record",
+]
+
+#: Seconds to wait for a remote scheduler before giving up.
+CONNECT_TIMEOUT = 3.0
+
+
+def run_one(
+    config_toml: str, metrics: Sequence[MetricSpec], keep_fields: bool = False
+) -> tuple[dict[str, Any], Any]:
+    """Solve one resolved config and compute its metrics.
+
+    Parameters
+    ----------
+    config_toml : str
+        The resolved run config (``heapflow.config.to_toml``).
+    metrics : sequence of MetricSpec
+    keep_fields : bool
+        Also return the solution as an ``xarray.Dataset``.
+
+    Returns
+    -------
+    (dict, Dataset or None)
+        The record (``status`` ``"ok"`` or ``"failed"``, ``error``, ``metrics``,
+        ``elapsed`` [s], ``version``, ``host``, ``pid``) and the fields.
+    """
+    import numpy as np
+
+    from ..config import loads_config
+    from ..solve import solve
+
+    t0 = time.perf_counter()
+    record: dict[str, Any] = {
+        "status": "ok",
+        "error": "",
+        "metrics": {},
+        "version": __version__,
+        "pid": os.getpid(),
+        "host": os.uname().nodename,
+    }
+    fields = None
+    try:
+        config = loads_config(config_toml)
+        t_eval = config.output.t_eval()
+        extra = sample_times(metrics)
+        if extra:
+            t_eval = np.unique(np.concatenate((t_eval, extra)))
+        sol = solve(
+            config.problem,
+            config.output.t_end,
+            method=config.solver.method,
+            t_eval=t_eval,
+            **config.solver.options(),
+        )
+    except Exception as exc:  # a failing run is a result, not a crash
+        record.update(status="failed", error=_error_text("solve", exc))
+        record["elapsed"] = time.perf_counter() - t0
+        return record, None
+    for spec in metrics:
+        try:
+            record["metrics"].update(spec.evaluate(sol, config))
+        except Exception as exc:
+            record["metrics"].update(dict.fromkeys(spec.columns(), math.nan))
+            if record["status"] == "ok":
+                record.update(
+                    status="failed", error=_error_text(f"metric {spec.name!r}", exc)
+                )
+    if keep_fields:
+        fields = sol.to_dataset()
+        fields.attrs["config"] = config_toml
+    record["elapsed"] = time.perf_counter() - t0
+    return record, fields
+
+
+def _error_text(where: str, exc: BaseException) -> str:
+    """One line: where, the exception type and message, and the innermost frame."""
+    tb = traceback.extract_tb(exc.__traceback__)
+    frame = f" [{Path(tb[-1].filename).name}:{tb[-1].lineno}]" if tb else ""
+    text = " ".join(str(exc).split())
+    return f"{where}: {type(exc).__name__}: {text}{frame}"
+
+
+# ---------------------------------------------------------------------- records
+
+
+def _atomic_write_text(path: Path, text: str) -> None:
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}-{uuid.uuid4().hex[:8]}")
+    try:
+        with open(tmp, "w", encoding="utf-8") as fh:
+            fh.write(text)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+
+
+def write_record(out: Path, run: Run, record: Mapping[str, Any], fields=None) -> None:
+    """Write a finished run: its fields first (if any), then its record, so the
+    presence of ``runs/<hash>.json`` means the run is complete."""
+    if fields is not None:
+        target = out / "fields" / f"{run.hash}.nc"
+        tmp = target.with_name(f".{target.name}.tmp-{os.getpid()}")
+        try:
+            fields.to_netcdf(tmp, engine="netcdf4")
+            os.replace(tmp, target)
+        finally:
+            if tmp.exists():
+                tmp.unlink()
+    full = {"hash": run.hash, "config": run.toml, **record}
+    _atomic_write_text(out / "runs" / f"{run.hash}.json", json.dumps(full, indent=1))
+
+
+def read_records(out: Path) -> dict[str, dict[str, Any]]:
+    """Every readable record in ``out/runs``, by hash (unreadable ones are skipped:
+    the atomic writes make them impossible, but a hand-edited file is not fatal)."""
+    records: dict[str, dict[str, Any]] = {}
+    folder = out / "runs"
+    if not folder.is_dir():
+        return records
+    for path in folder.glob("*.json"):
+        try:
+            rec = json.loads(path.read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            continue
+        if isinstance(rec, dict) and rec.get("hash") == path.stem:
+            records[path.stem] = rec
+    return records
+
+
+# -------------------------------------------------------------------- executors
+
+
+class Executor:
+    """Runs :func:`run_one` on many configs and yields the results as they come.
+
+    The serial executor runs them here, in order; the Dask one submits them all to
+    a ``distributed.Client`` and yields them as they complete. ``results`` yields
+    ``(run, record, fields, lost)``; ``lost`` is an error text when the run could
+    not be computed at all (its workers kept dying), else None.
+    """
+
+    workers: int = 1
+    dashboard: str | None = None
+    description: str = "serially, in this process"
+
+    def results(
+        self, runs: Sequence[Run], metrics: Sequence[MetricSpec], keep_fields: bool
+    ) -> Iterator[tuple[Run, dict | None, Any, str | None]]:
+        for run in runs:
+            record, fields = run_one(run.toml, metrics, keep_fields)
+            yield run, record, fields, None
+
+    def cancel(self) -> None:
+        """Stop the work still pending (after Ctrl-C)."""
+
+    def close(self) -> None:
+        """Release the cluster (if this executor started one)."""
+
+
+class DaskExecutor(Executor):
+    """Runs on a ``distributed`` cluster: a LocalCluster started here, or an
+    existing scheduler."""
+
+    def __init__(self, client, cluster=None, retries: int = 2):
+        self.client = client
+        self.cluster = cluster
+        self.retries = retries
+        self.futures: list = []
+        info = client.scheduler_info()
+        self.workers = max(1, len(info.get("workers", {})))
+        self.dashboard = _dashboard(client, cluster)
+        if cluster is None:
+            self.description = f"on the Dask scheduler {client.scheduler.address}"
+        else:
+            self.description = (
+                f"on a local Dask cluster of {self.workers} worker processes"
+            )
+
+    def results(self, runs, metrics, keep_fields):
+        from distributed import as_completed
+
+        token = uuid.uuid4().hex[:8]
+        by_key = {}
+        for run in runs:
+            # pure=False and a unique key per sweep: a rerun is computed afresh;
+            # `retries` resubmits a task whose worker raised out of run_one, and
+            # the scheduler itself moves a task whose worker died to another one
+            # (distributed.scheduler.allowed-failures times).
+            fut = self.client.submit(
+                run_one,
+                run.toml,
+                tuple(metrics),
+                keep_fields,
+                key=f"heapflow-run-{run.hash}-{token}",
+                pure=False,
+                retries=self.retries,
+            )
+            by_key[fut.key] = run
+            self.futures.append(fut)
+        for fut in as_completed(self.futures, loop=self.client.loop):
+            run = by_key[fut.key]
+            if fut.status == "finished":
+                record, fields = fut.result()
+                yield run, record, fields, None
+            else:
+                exc = fut.exception()
+                text = " ".join(f"{type(exc).__name__}: {exc}".split())
+                yield run, None, None, text
+            fut.release()
+
+    def cancel(self) -> None:
+        with contextlib.suppress(Exception):
+            self.client.cancel(self.futures, force=True)
+
+    def close(self) -> None:
+        with contextlib.suppress(Exception):
+            self.client.close(timeout=5)
+        if self.cluster is not None:
+            with contextlib.suppress(Exception):
+                self.cluster.close(timeout=10)
+
+
+def _dashboard(client, cluster) -> str | None:
+    from importlib.util import find_spec
+
+    if cluster is not None and find_spec("bokeh") is None:
+        return None  # LocalCluster serves no dashboard without bokeh
+    try:
+        return client.dashboard_link
+    except Exception:  # pragma: no cover - no dashboard configured
+        return None
+
+
+def dask_available() -> bool:
+    """True if ``dask.distributed`` can be imported."""
+    from importlib.util import find_spec
+
+    return find_spec("distributed") is not None and find_spec("dask") is not None
+
+
+def default_workers() -> int:
+    """The cores this process may use (a LocalCluster has one process per core)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # pragma: no cover - not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def check_scheduler(address: str) -> None:
+    """Raise a one-line SweepError if ``address`` is not a scheduler address."""
+    if not isinstance(address, str) or not address.strip():
+        raise SweepError(f"--scheduler {address!r}: give an address tcp://host:port")
+    if "://" in address:
+        proto, _, rest = address.partition("://")
+        if proto not in ("tcp", "tls", "inproc", "ucx", "ws", "wss") or not rest:
+            raise SweepError(
+                f"--scheduler {address!r}: expected tcp://host:port (or tls://...)"
+            )
+
+
+def open_executor(
+    scheduler: str | None = None,
+    workers: int | None = None,
+    connect_timeout: float = CONNECT_TIMEOUT,
+    on_note: Callable[[str], None] | None = None,
+) -> Executor:
+    """The executor of a sweep; connects (or starts the cluster) before any run.
+
+    Parameters
+    ----------
+    scheduler : str, optional
+        Address of a running Dask scheduler, e.g. ``tcp://10.0.0.5:8786``.
+    workers : int, optional
+        Worker processes of the LocalCluster; default: the cores of this machine.
+        1 (or Dask not installed) gives the serial path.
+    connect_timeout : float
+        Seconds to wait for ``scheduler`` [s].
+
+    Raises
+    ------
+    SweepError
+        An unreachable scheduler (the message names the address), a bad worker
+        count, or a scheduler asked for without Dask installed.
+    """
+    note = on_note or (lambda text: None)
+    if workers is not None and (
+        isinstance(workers, bool) or not isinstance(workers, int) or workers < 1
+    ):
+        raise SweepError(f"--workers {workers!r}: an integer >= 1 is required")
+    if scheduler is not None:
+        check_scheduler(scheduler)
+        if not dask_available():
+            raise SweepError(
+                f"--scheduler {scheduler}: dask.distributed is not installed "
+                "(pip install 'heapflow[sweep]')"
+            )
+        if workers is not None:
+            raise SweepError("give --scheduler or --workers, not both")
+        return _connect(scheduler, connect_timeout)
+    n = default_workers() if workers is None else workers
+    if n == 1:
+        return Executor()
+    if not dask_available():
+        note("dask.distributed is not installed; running serially")
+        return Executor()
+    return _local_cluster(n)
+
+
+def _connect(address: str, timeout: float) -> DaskExecutor:
+    import dask
+    from distributed import Client
+
+    try:
+        with dask.config.set({"distributed.comm.timeouts.connect": f"{timeout}s"}):
+            client = Client(address, timeout=f"{timeout}s", set_as_default=False)
+    except (OSError, TimeoutError, ValueError) as exc:
+        reason = " ".join(str(exc).split()) or type(exc).__name__
+        raise SweepError(
+            f"cannot reach the Dask scheduler at {address} within {timeout:g} s "
+            f"({reason})"
+        ) from None
+    return DaskExecutor(client)
+
+
+def _local_cluster(n: int) -> DaskExecutor:
+    import logging
+    from importlib.util import find_spec
+
+    from distributed import Client, LocalCluster
+
+    cluster = LocalCluster(
+        n_workers=n,
+        threads_per_worker=1,  # one run per process: the solvers are single-threaded
+        processes=True,
+        host="127.0.0.1",
+        dashboard_address="127.0.0.1:0" if find_spec("bokeh") else None,
+        silence_logs=logging.ERROR,
+        preload=["heapflow.sweeps._worker"],  # workers ignore Ctrl-C
+    )
+    client = Client(cluster, set_as_default=False)
+    return DaskExecutor(client, cluster)
+
+
+def stderr_note(text: str) -> None:
+    """Print a note of the sweep on stderr."""
+    print(f"heapflow sweep: {text}", file=sys.stderr, flush=True)

@@ -1,0 +1,172 @@
+"""The results of a sweep: one tidy table (pandas), and for a Cartesian sweep an
+``xarray.Dataset`` with one dimension per varied field.
+
+Table columns, one row per run in sweep order: ``run`` (index), one column per
+varied field named by its dotted path, the metric columns, then ``status``
+(``"ok"``, ``"failed"`` or ``"missing"``: not computed, e.g. interrupted or its
+workers kept dying), ``error``, ``elapsed`` [s], ``hash``, ``version``, ``worker``
+(host:pid) and ``config`` (the resolved config as TOML).
+
+pandas and xarray are imported inside the functions.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import uuid
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+from .._version import __version__
+from .metrics import METRICS, metric_columns
+from .spec import SweepSpec
+
+__all__ = ["to_dataset", "to_table", "write_results"]
+
+STATUS = ("ok", "failed", "missing")
+
+
+def to_table(spec: SweepSpec, records: Mapping[str, Mapping[str, Any]]):
+    """The tidy results table: one row per run of ``spec``.
+
+    Parameters
+    ----------
+    spec : SweepSpec
+    records : mapping of hash to record
+        Finished runs (from ``runs/<hash>.json``), and for runs that could not be
+        computed a record with status ``"missing"``.
+
+    Returns
+    -------
+    pandas.DataFrame
+    """
+    import pandas as pd
+
+    columns = metric_columns(spec.metrics)
+    rows = []
+    for run in spec.runs_resolved:
+        rec = records.get(run.hash, {})
+        row: dict[str, Any] = {"run": run.index}
+        for path, value in run.values:
+            row[path] = list(value) if isinstance(value, tuple) else value
+        values = rec.get("metrics", {})
+        for col in columns:
+            value = values.get(col, math.nan)
+            row[col] = math.nan if value is None else float(value)
+        row["status"] = rec.get("status", "missing")
+        row["error"] = rec.get("error", "not computed")
+        row["elapsed"] = float(rec.get("elapsed", math.nan))
+        row["hash"] = run.hash
+        row["version"] = rec.get("version", __version__)
+        row["worker"] = f"{rec['host']}:{rec['pid']}" if "pid" in rec else ""
+        row["config"] = run.toml
+        rows.append(row)
+    order = ["run", *spec.fields, *columns]
+    order += ["status", "error", "elapsed", "hash", "version", "worker", "config"]
+    table = pd.DataFrame(rows, columns=order)
+    table["status"] = pd.Categorical(table["status"], categories=STATUS)
+    return table
+
+
+def _coord(values) -> list:
+    # Lists (e.g. output.times) cannot be coordinates; label them by their text.
+    return [str(list(v)) if isinstance(v, tuple | list) else v for v in values]
+
+
+def to_dataset(spec: SweepSpec, table):
+    """The results of a Cartesian sweep as an ``xarray.Dataset``.
+
+    One dimension per varied field (named by its dotted path, in the order of
+    ``[sweep.vary]``); a series metric adds one dimension ``<metric>.<dim>``.
+    Every metric variable carries ``units`` and ``long_name``; ``status``, ``hash``
+    and ``elapsed`` are variables too, the base config is an attribute.
+
+    Raises
+    ------
+    ValueError
+        If the sweep is not a Cartesian product.
+    """
+    import numpy as np
+    import xarray as xr
+
+    if not spec.cartesian:
+        raise ValueError("only a Cartesian sweep (mode = 'product', no runs) has one")
+    dims = [p for p, _ in spec.vary]
+    shape = spec.shape
+    coords: dict[str, Any] = {p: (p, _coord(v)) for p, v in spec.vary}
+    data: dict[str, Any] = {}
+    for m in spec.metrics:
+        cols = list(m.columns())
+        values = table[cols].to_numpy(dtype=float)
+        if m.func is not None:
+            attrs = {"units": "", "long_name": f"user metric {m.key}"}
+        else:
+            metric = METRICS[m.name]
+            attrs = {"units": metric.units, "long_name": metric.long_name}
+        attrs["metric"] = m.key
+        if m.func is not None or METRICS[m.name].dim is None:
+            data[m.name] = (dims, values[:, 0].reshape(shape), attrs)
+        else:
+            metric = METRICS[m.name]
+            dim = f"{m.name}.{metric.dim}"
+            coords[dim] = (dim, list(metric.coords(dict(m.options))))
+            data[m.name] = ([*dims, dim], values.reshape((*shape, len(cols))), attrs)
+    data["status"] = (
+        dims,
+        np.asarray(table["status"].astype(str)).reshape(shape),
+        {"long_name": "ok, failed or missing"},
+    )
+    data["hash"] = (
+        dims,
+        np.asarray(table["hash"]).reshape(shape),
+        {"long_name": "hash of the resolved config (runs/<hash>.json)"},
+    )
+    data["elapsed"] = (
+        dims,
+        table["elapsed"].to_numpy(dtype=float).reshape(shape),
+        {"units": "s", "long_name": "wall time of the run on its worker"},
+    )
+    from ..config import from_dict, to_toml
+
+    attrs = {
+        "base_config": to_toml(from_dict(spec.base)),
+        "version": __version__,
+        "Conventions": "heapflow sweep: lengths in [L], times in [T]",
+    }
+    return xr.Dataset(data, coords=coords, attrs=attrs)
+
+
+def _replace(tmp: Path, target: Path) -> None:
+    os.replace(tmp, target)
+
+
+def write_results(out: Path, spec: SweepSpec, table, csv: bool = False) -> list[Path]:
+    """Write ``results.parquet`` (and ``results.csv``, and for a Cartesian sweep
+    ``results.nc``) into ``out``; each through a temporary file and a rename.
+
+    Returns
+    -------
+    list of Path
+        The files written.
+    """
+    written = []
+    tag = f"{os.getpid()}-{uuid.uuid4().hex[:8]}"
+    targets = [("results.parquet", lambda p: table.to_parquet(p, index=False))]
+    if csv:
+        targets.append(("results.csv", lambda p: table.to_csv(p, index=False)))
+    if spec.cartesian:
+        ds = to_dataset(spec, table)
+        targets.append(("results.nc", lambda p: ds.to_netcdf(p, engine="netcdf4")))
+    for name, write in targets:
+        target = out / name
+        tmp = out / f".{name}.tmp-{tag}"
+        try:
+            write(tmp)
+            _replace(tmp, target)
+        finally:
+            if tmp.exists():
+                tmp.unlink()
+        written.append(target)
+    return written

@@ -1,0 +1,554 @@
+"""What a sweep is: a base run config, the fields varied, the metrics, and the runs.
+
+A sweep file is an ordinary run config (the tables of :mod:`heapflow.config`) plus a
+``[sweep]`` table::
+
+    [sweep]
+    mode = "product"            # or "zip": the vary lists side by side
+    metrics = ["layer_period", { name = "front_at", times = [1.0, 2.0] }]
+    keep_fields = false         # true: one NetCDF file of r, h per run
+
+    [sweep.vary]                # dotted config paths -> lists of values
+    "material.v_u" = [0.5, 1.0, 2.0]
+    "inflow.r0" = [0.05, 0.1]
+
+    [[sweep.runs]]              # optional explicit runs, each crossed with vary
+    "material.theta_f" = 0.4
+
+Everything is validated here, before anything runs: unknown fields (named, with the
+valid ones listed), empty value lists, values of the wrong type, unknown metrics and
+every resolved config. Each run is identified by the hash of its resolved config.
+No pandas, xarray or dask here.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import math
+import tomllib
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from ..config import (
+    Config,
+    ConfigError,
+    check_field,
+    config_fields,
+    from_dict,
+    to_dict,
+    to_toml,
+)
+from ..params import Problem
+from .metrics import METRICS, MetricSpec
+
+__all__ = ["MODES", "Run", "SweepError", "SweepSpec", "load_sweep", "make_spec"]
+
+MODES = ("product", "zip")
+_SWEEP_KEYS = ("vary", "runs", "mode", "metrics", "keep_fields")
+_KIND_TEXT = {
+    "float": "a number",
+    "float?": "a number",
+    "floats": "a list of numbers",
+    "str": "a string",
+    "int": "an integer",
+    "int?": "an integer",
+}
+
+
+class SweepError(ConfigError):
+    """A bad sweep: one line that names the field at fault."""
+
+
+@dataclass(frozen=True, slots=True)
+class Run:
+    """One run of a sweep: its position, the varied values, its config and hash."""
+
+    index: int
+    values: tuple[tuple[str, Any], ...]
+    config: Config
+    toml: str
+    hash: str
+
+
+def config_hash(toml_text: str) -> str:
+    """The key of a run: the first 16 hex digits of the SHA-256 of its resolved
+    config (``heapflow.config.to_toml``, which is canonical)."""
+    return hashlib.sha256(toml_text.encode("utf-8")).hexdigest()[:16]
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class SweepSpec:
+    """A validated sweep.
+
+    Attributes
+    ----------
+    base : mapping
+        The base config document (one table per dataclass).
+    vary : tuple of (path, values)
+        Dotted config paths and their value lists.
+    runs : tuple of mappings
+        Explicit runs (path -> value); each is crossed with ``vary``.
+    mode : {"product", "zip"}
+        How the ``vary`` lists combine.
+    metrics : tuple of MetricSpec
+    keep_fields : bool
+        Keep r and h of every run in one NetCDF file per run.
+    runs_resolved : tuple of Run
+        Every run, in sweep order (product order: the last path varies fastest).
+    """
+
+    base: Mapping[str, Any]
+    vary: tuple[tuple[str, tuple[Any, ...]], ...]
+    runs: tuple[Mapping[str, Any], ...]
+    mode: str
+    metrics: tuple[MetricSpec, ...]
+    keep_fields: bool
+    runs_resolved: tuple[Run, ...]
+
+    @property
+    def fields(self) -> tuple[str, ...]:
+        """The varied paths, in column order (vary first, then explicit runs)."""
+        out = [p for p, _ in self.vary]
+        for run in self.runs:
+            out += [p for p in run if p not in out]
+        return tuple(out)
+
+    @property
+    def cartesian(self) -> bool:
+        """True for a pure Cartesian product (then results also go to a Dataset)."""
+        return self.mode == "product" and not self.runs and bool(self.vary)
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        """Length of each varied path, for a Cartesian sweep."""
+        return tuple(len(v) for _, v in self.vary)
+
+    @property
+    def metrics_key(self) -> str:
+        """Identifies the metrics asked for: a record made for other metrics (or
+        without the fields when they are now kept) is recomputed."""
+        text = ";".join(m.key for m in self.metrics) + f";fields={self.keep_fields}"
+        return hashlib.sha256(text.encode("utf-8")).hexdigest()[:16]
+
+    def __len__(self) -> int:
+        return len(self.runs_resolved)
+
+
+# ----------------------------------------------------------------------- parsing
+
+
+def _flatten(where: str, table: Mapping[str, Any]) -> dict[str, Any]:
+    """``{"material": {"v_u": [...]}}`` and ``{"material.v_u": [...]}`` alike."""
+    out: dict[str, Any] = {}
+    for key, value in table.items():
+        if "." not in key and isinstance(value, Mapping):
+            for sub, val in value.items():
+                if isinstance(val, Mapping):
+                    raise SweepError(
+                        f"[{where}] {key}.{sub} is a table; a field is table.key"
+                    )
+                out[f"{key}.{sub}"] = val
+        else:
+            out[key] = value
+    return out
+
+
+def _valid_fields(base: Mapping[str, Any], kinds: Mapping[str, Sequence]) -> dict:
+    """Valid dotted fields of the base document, and of every varied kind."""
+    fields = config_fields(base)
+    for table, values in kinds.items():
+        for kind in values:
+            doc = {k: dict(v) if isinstance(v, Mapping) else v for k, v in base.items()}
+            doc.setdefault(table, {})["kind"] = kind
+            fields.update(config_fields(doc))
+    return fields
+
+
+def _check_value(where: str, path: str, value: Any, kind: str) -> Any:
+    if kind in ("float", "float?") and isinstance(value, float) and math.isnan(value):
+        raise SweepError(f"[{where}] {path} = nan; a finite number is required")
+    try:
+        return check_field(path, value, kind)
+    except ConfigError:
+        raise SweepError(
+            f"[{where}] {path} = {value!r} must be {_KIND_TEXT[kind]}"
+        ) from None
+
+
+def _plain(value: Any) -> Any:
+    """NumPy scalars and arrays (Python API) as TOML-able Python values."""
+    if hasattr(value, "tolist"):
+        return value.tolist()
+    if isinstance(value, tuple):
+        return [_plain(v) for v in value]
+    return value
+
+
+def _metric_spec(entry: Any) -> MetricSpec:
+    if isinstance(entry, MetricSpec):
+        name, options, func = entry.name, dict(entry.options), entry.func
+    elif callable(entry):
+        name = getattr(entry, "__name__", "")
+        if not name or name == "<lambda>":
+            raise SweepError(
+                "[sweep] metrics: a callable metric needs a name (a def, not a lambda)"
+            )
+        if name in METRICS:
+            raise SweepError(
+                f"[sweep] metrics: the callable {name!r} has the name of a built-in "
+                "metric; rename it"
+            )
+        return MetricSpec(name=name, func=entry)
+    elif isinstance(entry, str):
+        name, options, func = entry, {}, None
+    elif isinstance(entry, Mapping):
+        options = dict(entry)
+        name = options.pop("name", None)
+        func = None
+        if not isinstance(name, str):
+            raise SweepError(
+                f"[sweep] metrics: {dict(entry)!r} needs name = one of "
+                + ", ".join(METRICS)
+            )
+    elif isinstance(entry, tuple) and len(entry) == 2 and isinstance(entry[0], str):
+        name, options, func = entry[0], dict(entry[1]), None
+    else:
+        raise SweepError(
+            f"[sweep] metrics: {entry!r} is not a metric name or {{ name = ... }}"
+        )
+    if func is not None:
+        return MetricSpec(name=name, func=func)
+    if name not in METRICS:
+        raise SweepError(
+            f"[sweep] metrics: unknown metric {name!r}; valid metrics: "
+            + ", ".join(METRICS)
+        )
+    allowed = METRICS[name].options
+    unknown = [k for k in options if k not in allowed]
+    if unknown:
+        valid = ", ".join(allowed) or "(none)"
+        raise SweepError(
+            f"[sweep] metrics: {name} has no option {unknown[0]!r}; valid: {valid}"
+        )
+    resolved: dict[str, Any] = {}
+    for key, (kind, default) in allowed.items():
+        if key not in options:
+            if default is ...:
+                raise SweepError(f"[sweep] metrics: {name} needs the option {key!r}")
+            resolved[key] = default
+            continue
+        if options[key] is None and kind.endswith("?"):
+            resolved[key] = None
+            continue
+        kind = "int" if kind == "int?" else kind
+        value = _check_value("sweep.metrics", f"{name}.{key}", options[key], kind)
+        if kind == "floats":
+            if not value:
+                raise SweepError(f"[sweep] metrics: {name}.{key} is empty")
+            if any(b <= a for a, b in itertools.pairwise(value)):
+                raise SweepError(
+                    f"[sweep] metrics: {name}.{key} must be strictly increasing"
+                )
+        if kind == "int" and value < 1:
+            raise SweepError(
+                f"[sweep] metrics: {name}.{key} = {value!r}; it must be >= 1"
+            )
+        resolved[key] = list(value) if isinstance(value, tuple) else value
+    return MetricSpec(name=name, options=tuple(sorted(resolved.items())))
+
+
+def _base_document(base: Any) -> dict[str, Any]:
+    if isinstance(base, Problem):
+        base = Config(material=base.material, inflow=base.inflow, initial=base.initial)
+    if isinstance(base, Config):
+        return to_dict(base)
+    if isinstance(base, str | Path):
+        path = Path(base)
+        try:
+            data = tomllib.loads(path.read_text(encoding="utf-8"))
+        except OSError as exc:
+            raise SweepError(f"cannot read {str(path)!r}: {exc.strerror}") from None
+        except tomllib.TOMLDecodeError as exc:
+            raise SweepError(f"{path.name}: not valid TOML: {exc}") from None
+        data.pop("sweep", None)
+        return data
+    if isinstance(base, Mapping):
+        return {k: dict(v) if isinstance(v, Mapping) else v for k, v in base.items()}
+    raise SweepError(
+        f"base = {base!r}; a heapflow.Problem, a Config, a config document or a path "
+        "is required"
+    )
+
+
+def make_spec(
+    base: Any,
+    vary: Mapping[str, Iterable[Any]] | None = None,
+    metrics: Sequence[Any] = ("layer_period",),
+    *,
+    runs: Sequence[Mapping[str, Any]] = (),
+    mode: str = "product",
+    keep_fields: bool = False,
+) -> SweepSpec:
+    """Validate a sweep and resolve every run's config; nothing runs.
+
+    Parameters
+    ----------
+    base : Problem, Config, mapping or path
+        The base run. A :class:`~heapflow.Problem` takes the default ``[solver]`` and
+        ``[output]`` tables (grid method, t_end = 2); vary ``solver.method`` or
+        ``output.t_end`` to change them.
+    vary : mapping of str to list
+        Dotted config paths (``"material.v_u"``) and the values to try.
+    metrics : sequence
+        Names in :data:`~heapflow.sweeps.metrics.METRICS`, ``{"name": ..., option:
+        value}`` mappings, ``(name, options)`` pairs, or callables
+        ``f(solution) -> float``.
+    runs : sequence of mappings
+        Explicit runs (path -> value); each is crossed with ``vary``.
+    mode : {"product", "zip"}
+        Cartesian product of the ``vary`` lists, or the lists side by side.
+    keep_fields : bool
+        Keep r and h of each run (one NetCDF file per run).
+
+    Returns
+    -------
+    SweepSpec
+
+    Raises
+    ------
+    SweepError
+        One line naming the field at fault.
+    """
+    doc = _base_document(base)
+    try:
+        from_dict(doc)
+    except ConfigError as exc:
+        raise SweepError(f"base config: {exc}") from None
+    if mode not in MODES:
+        raise SweepError(
+            f"[sweep] mode = {mode!r}; allowed: " + ", ".join(map(repr, MODES))
+        )
+    if not isinstance(keep_fields, bool):
+        raise SweepError(f"[sweep] keep_fields = {keep_fields!r} must be true or false")
+    vary_in = _flatten("sweep.vary", dict(vary or {}))
+    runs_in = [_flatten("sweep.runs", dict(r)) for r in runs]
+    for i, run in enumerate(runs):
+        if not isinstance(run, Mapping):
+            raise SweepError(f"[[sweep.runs]] {i}: {run!r} is not a table")
+    if not vary_in and not runs_in:
+        raise SweepError(
+            "[sweep] has nothing to vary: give [sweep.vary] or [[sweep.runs]]"
+        )
+    kinds: dict[str, list] = {}
+    for path in ("inflow.kind", "initial.kind"):
+        values = list(vary_in.get(path, [])) if path in vary_in else []
+        values += [r[path] for r in runs_in if path in r]
+        kinds[path.split(".")[0]] = [v for v in values if isinstance(v, str)]
+    fields = _valid_fields(doc, kinds)
+
+    def check_path(where: str, path: str) -> str:
+        if path not in fields:
+            raise SweepError(
+                f"[{where}] unknown field {path!r}; valid fields: " + ", ".join(fields)
+            )
+        return fields[path]
+
+    vary_out: list[tuple[str, tuple[Any, ...]]] = []
+    for path, values in vary_in.items():
+        kind = check_path("sweep.vary", path)
+        values = _plain(values)
+        if isinstance(values, str) or not isinstance(values, list):
+            raise SweepError(
+                f"[sweep.vary] {path} = {values!r} must be a list of values"
+            )
+        if not values:
+            raise SweepError(f"[sweep.vary] {path} = []: the list of values is empty")
+        checked = tuple(
+            _check_value("sweep.vary", f"{path}[{i}]", _plain(v), kind)
+            for i, v in enumerate(values)
+        )
+        vary_out.append((path, checked))
+    runs_out: list[dict[str, Any]] = []
+    for i, run in enumerate(runs_in):
+        if not run:
+            raise SweepError(f"[[sweep.runs]] {i} is empty")
+        row = {}
+        for path, value in run.items():
+            kind = check_path(f"sweep.runs {i}", path)
+            row[path] = _check_value(f"sweep.runs {i}", path, _plain(value), kind)
+        runs_out.append(row)
+    if mode == "zip" and vary_out:
+        lengths = {p: len(v) for p, v in vary_out}
+        if len(set(lengths.values())) > 1:
+            raise SweepError(
+                '[sweep] mode = "zip" needs equal lengths; got '
+                + ", ".join(f"{p}: {n}" for p, n in lengths.items())
+            )
+    if isinstance(metrics, str):
+        metrics = [metrics]
+    specs = tuple(_metric_spec(m) for m in metrics)
+    names = [m.name for m in specs]
+    dup = [n for n in names if names.count(n) > 1]
+    if dup:
+        raise SweepError(f"[sweep] metrics: {dup[0]!r} is asked for twice")
+    resolved = _resolve(doc, vary_out, runs_out, mode, specs)
+    return SweepSpec(
+        base=doc,
+        vary=tuple(vary_out),
+        runs=tuple(runs_out),
+        mode=mode,
+        metrics=specs,
+        keep_fields=keep_fields,
+        runs_resolved=resolved,
+    )
+
+
+def _points(vary, runs, mode) -> list[dict[str, Any]]:
+    paths = [p for p, _ in vary]
+    lists = [v for _, v in vary]
+    if not vary:
+        combos: Iterable[tuple] = [()]
+    elif mode == "zip":
+        combos = zip(*lists, strict=True)
+    else:
+        combos = itertools.product(*lists)
+    combos = list(combos)
+    out = []
+    for run in runs or [{}]:
+        for combo in combos:
+            point = dict(run)
+            point.update(zip(paths, combo, strict=True))
+            out.append(point)
+    return out
+
+
+def _tuple_form(value: Any) -> Any:
+    return tuple(value) if isinstance(value, list) else value
+
+
+def _drop_other_kind_keys(base, data, point):
+    """When a run changes ``inflow.kind`` or ``initial.kind``, the base keys of the
+    old kind (e.g. ``r0`` of a constant inflow) do not apply: drop them."""
+    for table in ("inflow", "initial"):
+        kind = point.get(f"{table}.kind")
+        if kind is None or kind == base.get(table, {}).get("kind"):
+            continue
+        valid = config_fields(data)
+        data = dict(data)
+        data[table] = {
+            k: v
+            for k, v in data[table].items()
+            if f"{table}.{k}" in point or f"{table}.{k}" in valid
+        }
+    return data
+
+
+def _resolve(doc, vary, runs, mode, metrics) -> tuple[Run, ...]:
+    from ..config import set_field
+
+    fields = [p for p, _ in vary]
+    for run in runs:
+        fields += [p for p in run if p not in fields]
+    out: list[Run] = []
+    seen: dict[str, int] = {}
+    for i, point in enumerate(_points(vary, runs, mode)):
+        data = doc
+        for path, value in point.items():
+            data = set_field(
+                data, path, list(value) if isinstance(value, tuple) else value
+            )
+        data = _drop_other_kind_keys(doc, data, point)
+        try:
+            config = from_dict(data)
+        except ConfigError as exc:
+            where = ", ".join(f"{p} = {v!r}" for p, v in point.items())
+            raise SweepError(f"run {i} ({where}): {exc}") from None
+        for m in metrics:
+            times = dict(m.options).get("times")
+            if times is not None and max(times) > config.output.t_end:
+                raise SweepError(
+                    f"[sweep] metrics: {m.name}.times reaches {max(times)!r} but run "
+                    f"{i} has output.t_end = {config.output.t_end!r}"
+                )
+            if times is not None and min(times) < 0.0:
+                raise SweepError(f"[sweep] metrics: {m.name}.times must be >= 0")
+        resolved = to_dict(config)
+        values = []
+        for path in fields:
+            table, _, key = path.partition(".")
+            values.append((path, _tuple_form(resolved.get(table, {}).get(key))))
+        text = to_toml(config)
+        key = config_hash(text)
+        if key in seen:
+            raise SweepError(
+                f"runs {seen[key]} and {i} have the same resolved config (hash {key}); "
+                "remove the duplicate values"
+            )
+        seen[key] = i
+        out.append(
+            Run(index=i, values=tuple(values), config=config, toml=text, hash=key)
+        )
+    return tuple(out)
+
+
+def load_sweep(path: str | Path) -> SweepSpec:
+    """Read and validate a sweep file (a run config plus a ``[sweep]`` table).
+
+    Raises
+    ------
+    SweepError
+        One line naming the file and the field at fault.
+    """
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise SweepError(f"cannot read {str(path)!r}: {exc.strerror}") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise SweepError(f"{path.name}: not valid TOML: {exc}") from None
+    try:
+        return spec_from_document(data)
+    except ConfigError as exc:
+        raise SweepError(f"{path.name}: {exc}") from None
+
+
+def spec_from_document(data: Mapping[str, Any]) -> SweepSpec:
+    """Validate a parsed sweep document (see :func:`load_sweep`)."""
+    data = dict(data)
+    table = data.pop("sweep", None)
+    if table is None:
+        raise SweepError("missing table [sweep]; a sweep file is a run config plus one")
+    if not isinstance(table, Mapping):
+        raise SweepError("[sweep] must be a table")
+    unknown = [k for k in table if k not in _SWEEP_KEYS]
+    if unknown:
+        raise SweepError(
+            f"[sweep] unknown key {unknown[0]!r}; valid keys: " + ", ".join(_SWEEP_KEYS)
+        )
+    vary = table.get("vary", {})
+    if not isinstance(vary, Mapping):
+        raise SweepError("[sweep] vary must be a table: [sweep.vary]")
+    runs = table.get("runs", [])
+    if not isinstance(runs, list) or not all(isinstance(r, Mapping) for r in runs):
+        raise SweepError("[sweep] runs must be an array of tables: [[sweep.runs]]")
+    metrics = table.get("metrics", ["layer_period"])
+    if not isinstance(metrics, list):
+        raise SweepError(f"[sweep] metrics = {metrics!r} must be a list")
+    return make_spec(
+        data,
+        vary,
+        metrics,
+        runs=runs,
+        mode=table.get("mode", "product"),
+        keep_fields=table.get("keep_fields", False),
+    )
+
+
+def describe(run: Run) -> str:
+    """A short text of a run's varied values, e.g. ``material.v_u=0.5``."""
+    return ", ".join(f"{p}={v!r}" for p, v in run.values)

@@ -1,0 +1,284 @@
+"""End to end: ``heapflow explore`` driven in headless Chromium with Playwright.
+
+The server runs in a subprocess on a free port of 127.0.0.1 and is stopped after
+the module. Chromium is Debian's (``apt-get install chromium``, done by ``.ci/run``);
+Playwright's own browser download does not work here. If either is missing the
+tests fail with a message saying so: they are never skipped silently.
+
+The screenshots ``docs/img/explore_1.png`` and ``docs/img/explore_2.png`` are
+written by these tests.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+import urllib.request
+from pathlib import Path
+
+import pytest
+
+import heapflow as hf
+from heapflow import exact
+
+CHROMIUM = "/usr/bin/chromium"
+CHROMIUM_ARGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+]
+ROOT = Path(__file__).resolve().parents[1]
+IMG = ROOT / "docs" / "img"
+VIEWPORT = {"width": 1500, "height": 1250}
+
+
+# ------------------------------------------------------------------- fixtures
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture(scope="module")
+def server_url():
+    port = _free_port()
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "heapflow.cli", "explore", "--port", str(port)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    url = f"http://127.0.0.1:{port}/"
+    deadline = time.monotonic() + 90.0
+    while True:
+        if proc.poll() is not None:
+            _, err = proc.communicate()
+            pytest.fail(f"heapflow explore exited early ({proc.returncode}):\n{err}")
+        try:
+            with urllib.request.urlopen(url, timeout=5) as resp:
+                if resp.status == 200:
+                    break
+        except OSError:
+            pass
+        if time.monotonic() > deadline:
+            proc.kill()
+            pytest.fail("heapflow explore did not answer within 90 s")
+        time.sleep(0.3)
+    yield url
+    proc.send_signal(signal.SIGINT)
+    try:
+        proc.communicate(timeout=15)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.communicate()
+
+
+@pytest.fixture(scope="module")
+def browser():
+    try:
+        from playwright.sync_api import sync_playwright
+    except ImportError:
+        pytest.fail(
+            "the Python package 'playwright' is missing: pip install -e '.[test]'"
+        )
+    if not os.path.exists(CHROMIUM):
+        pytest.fail(
+            f"Chromium not found at {CHROMIUM}: install Debian's package with "
+            "'apt-get install -y chromium' (.ci/run does this); do not use "
+            "'playwright install'"
+        )
+    with sync_playwright() as pw:
+        b = pw.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
+        yield b
+        b.close()
+
+
+@pytest.fixture
+def page(browser, server_url):
+    context = browser.new_context(viewport=VIEWPORT, accept_downloads=True)
+    pg = context.new_page()
+    pg.set_default_timeout(30_000)
+    pg.goto(server_url)
+    pg.wait_for_selector(".hf-headline tr[data-key]")
+    yield pg
+    context.close()
+
+
+# -------------------------------------------------------------------- helpers
+def wait_until(cond, timeout: float = 20.0, what: str = "condition"):
+    deadline = time.monotonic() + timeout
+    while True:
+        value = cond()
+        if value:
+            return value
+        if time.monotonic() > deadline:
+            raise AssertionError(f"timed out after {timeout} s waiting for {what}")
+        time.sleep(0.05)
+
+
+def set_number(page, css: str, value) -> None:
+    box = page.locator(f".{css} input").first
+    box.fill(str(value))
+    box.press("Enter")
+
+
+def click_choice(page, css: str, text: str) -> None:
+    page.locator(f".{css} button", has_text=text).first.click()
+
+
+def headline(page, key: str, column: str = "solver") -> float:
+    row = page.locator(f'.hf-headline tr[data-key="{key}"]')
+    if row.count() == 0:
+        return math.nan
+    return float(row.first.get_attribute(f"data-{column}"))
+
+
+def now(page, attr: str) -> float:
+    return float(page.locator(".hf-now").first.get_attribute(f"data-{attr}"))
+
+
+def wait_headline(page, key: str, expected: float, rel: float = 1e-9) -> float:
+    def ok():
+        value = headline(page, key)
+        return math.isfinite(value) and abs(value - expected) <= rel * abs(expected)
+
+    wait_until(ok, what=f"headline {key} = {expected!r}")
+    return headline(page, key)
+
+
+def error_visible(page) -> bool:
+    return page.locator(".hf-error").first.is_visible()
+
+
+# ---------------------------------------------------------------------- tests
+def test_change_v_over_vu_and_case_play_and_read_the_numbers(page):
+    # v / v_u: from the paper's 0.3 to 0.5 (v = 1, v_u = 2).
+    set_number(page, "hf-v-u", 2.0)
+    mat = hf.Material(v=1.0, v_u=2.0, theta_f=0.5)
+    cf = exact.empty_constant(mat, 0.1)
+    wait_headline(page, "t1", float(cf.event_time(1)))
+    for n in (1, 2, 3, 4):
+        assert headline(page, f"t{n}") == pytest.approx(cf.event_time(n), rel=1e-9)
+        assert headline(page, f"t{n}", "closed") == pytest.approx(
+            cf.event_time(n), rel=1e-12
+        )
+    assert headline(page, "layer_width") == pytest.approx(cf.layer_width, rel=1e-9)
+    v0_star = exact.empty_linear(mat, 1.0).critical_rate
+    assert headline(page, "v0_star", "closed") == pytest.approx(v0_star, rel=1e-12)
+    IMG.mkdir(parents=True, exist_ok=True)
+    page.screenshot(path=str(IMG / "explore_1.png"))
+
+    # The case: the critical pile of size d = 1.
+    click_choice(page, "hf-case", "Critical pile")
+    cp = exact.critical_pile(mat, 0.1, 1.0)
+    wait_headline(page, "motionless_interval", cp.motionless_interval)
+    for label in ("t-1", "t0", "t1-", "t1", "t2-", "t2"):
+        assert headline(page, label) == pytest.approx(cp.event_time(label), rel=1e-9)
+    assert headline(page, "layer_width") == pytest.approx(cp.layer_width, rel=1e-9)
+
+    # Play, let it run, pause: the time has moved and the page agrees with the
+    # closed form at the time it shows.
+    t_before = now(page, "t")
+    page.locator(".hf-player button.play").first.click()
+    wait_until(lambda: now(page, "t") > t_before + 0.5, what="the player to advance")
+    page.locator(".hf-player button.pause").first.click()
+    time.sleep(0.5)
+    t = now(page, "t")
+    assert t > t_before
+    assert now(page, "front") == pytest.approx(float(cp.front(t)), rel=1e-9, abs=1e-12)
+    events = [cp.event_time(lab) for lab in ("t-1", "t1-", "t1", "t3-", "t3")]
+    if min(abs(t - te) for te in events) > 1e-3:
+        assert now(page, "front-speed") == pytest.approx(
+            float(cp.front_speed(t)), rel=1e-6, abs=1e-9
+        )
+    page.screenshot(path=str(IMG / "explore_2.png"))
+
+
+def test_download_config_runs_and_netcdf_loads(page, tmp_path):
+    from heapflow import io as hio
+    from heapflow.cli import main
+    from heapflow.config import load_config
+
+    set_number(page, "hf-theta-f", 0.4)
+    click_choice(page, "hf-case", "Critical pile")
+    set_number(page, "hf-d", 0.5)
+    set_number(page, "hf-t-max", 3.0)
+    cp = exact.critical_pile(hf.Material(theta_f=0.4), 0.1, 0.5)
+    wait_headline(page, "motionless_interval", cp.motionless_interval)
+
+    with page.expect_download() as info:
+        page.locator(".hf-download-config button").first.click()
+    path = tmp_path / "scenario.toml"
+    info.value.save_as(path)
+    cfg = load_config(path)
+    assert cfg.material.theta_f == 0.4
+    assert cfg.initial == hf.CriticalPile(d=0.5)
+    assert cfg.output.t_end == 3.0
+    assert cfg.solver.method == "exact"
+    out = tmp_path / "run"
+    assert main(["run", str(path), "--out", str(out), "--no-progress"]) == 0
+    ran = hio.load(out / "solution.nc")
+    assert ran.problem == cfg.problem
+
+    with page.expect_download() as info:
+        page.locator(".hf-download-data button").first.click()
+    nc = tmp_path / "page.nc"
+    info.value.save_as(nc)
+    sol = hio.load(nc)
+    assert sol.problem == cfg.problem
+    assert sol.method == "exact"
+    # The page's data and the run's are the same computation.
+    assert sol.t.shape == ran.t.shape
+    assert abs(sol.h - ran.h).max() < 1e-12
+
+
+def test_invalid_values_show_an_error_and_the_page_keeps_working(page):
+    set_number(page, "hf-theta-f", 0)
+    wait_until(lambda: error_visible(page), what="the error message")
+    assert page.get_by_text("theta_f = 0.0").first.is_visible()
+
+    # Still alive: a valid value clears the message and updates the numbers.
+    set_number(page, "hf-theta-f", 0.4)
+    cf = exact.empty_constant(hf.Material(theta_f=0.4), 0.1)
+    wait_headline(page, "t1", float(cf.event_time(1)))
+    assert not error_visible(page)
+
+    set_number(page, "hf-r0", -0.1)
+    wait_until(lambda: error_visible(page), what="the error message for r0 < 0")
+    assert page.get_by_text("r0 = -0.1").first.is_visible()
+    set_number(page, "hf-r0", 0.2)
+    cf = exact.empty_constant(hf.Material(theta_f=0.4), 0.2)
+    wait_headline(page, "t1", float(cf.event_time(1)))
+    assert not error_visible(page)
+
+    # A case the exact solver refuses (a pile with a vertical step): its message,
+    # and a hint, on the page.
+    click_choice(page, "hf-case", "Table pile")
+    box = page.locator(".hf-pile-table textarea").first
+    box.fill("-1, 0.3\n0, 0.3")
+    box.blur()
+    wait_until(lambda: error_visible(page), what="the exact solver's refusal")
+    assert page.get_by_text("use method='grid'").first.is_visible()
+    click_choice(page, "hf-method", "Grid")
+    wait_until(lambda: not error_visible(page), what="the grid run", timeout=60)
+
+
+def test_slider_move_updates_the_plot_quickly(page):
+    from heapflow.web.timing import time_slider_moves
+
+    times = time_slider_moves(page, n=8)
+    median = sorted(times)[len(times) // 2]
+    # "Well under a second" with margin for a busy CI machine; the benchmark
+    # (benchmarks/bench_web.py) records the real figure against its 300 ms target.
+    assert median < 1.0, f"slider move latencies [s]: {times}"

@@ -1,0 +1,211 @@
+"""The explorer's plain-Python model: headline numbers against heapflow.exact, the
+TOML config round trip, the NetCDF bytes, the frames and the refusal of bad values."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+import heapflow as hf
+from heapflow import exact
+from heapflow.config import loads_config
+from heapflow.web.model import (
+    ExplorerModel,
+    Scenario,
+    foot,
+    format_table,
+    paper_labels,
+    parse_table,
+)
+
+
+@pytest.fixture(scope="module")
+def model():
+    return ExplorerModel()
+
+
+def _rows(result):
+    return {h.key: h for h in result.headline}
+
+
+MATERIALS = [(1.0, 1.0 / 0.3, 0.5), (1.0, 1.0, 0.4), (1.0, 0.5, 0.3)]
+
+
+@pytest.mark.parametrize("v, v_u, theta_f", MATERIALS)
+def test_headline_case_i_matches_closed_form(model, v, v_u, theta_f):
+    sc = Scenario(v=v, v_u=v_u, theta_f=theta_f, r0=0.1, t_max=4.0)
+    res = model.result(sc)
+    mat = hf.Material(v=v, v_u=v_u, theta_f=theta_f)
+    cf = exact.empty_constant(mat, 0.1)
+    rows = _rows(res)
+    for n in (1, 2, 3, 4):
+        if cf.event_time(n) <= 4.0:
+            assert rows[f"t{n}"].solver == pytest.approx(cf.event_time(n), rel=1e-9)
+            assert rows[f"t{n}"].closed == pytest.approx(cf.event_time(n), rel=1e-12)
+    assert rows["layer_width"].solver == pytest.approx(cf.layer_width, rel=1e-9)
+    assert rows["layer_thickness"].solver == pytest.approx(cf.layer_thickness, rel=1e-9)
+    v0_star = exact.empty_linear(mat, 1.0).critical_rate
+    assert rows["v0_star"].closed == pytest.approx(v0_star, rel=1e-12)
+    assert abs(rows["mass_defect"].solver) < 1e-9
+
+
+@pytest.mark.parametrize("v, v_u, theta_f", MATERIALS)
+@pytest.mark.parametrize("d", [0.5, 1.0])
+def test_headline_case_ii_matches_closed_form(model, v, v_u, theta_f, d):
+    sc = Scenario(case="critical", v=v, v_u=v_u, theta_f=theta_f, d=d, t_max=8.0)
+    res = model.result(sc)
+    cf = exact.critical_pile(hf.Material(v=v, v_u=v_u, theta_f=theta_f), 0.1, d)
+    rows = _rows(res)
+    labels = ["t-1", "t0", "t1-", "t1", "t2-", "t2"]
+    present = [lab for lab in labels if cf.event_time(lab) <= 8.0]
+    assert present, "the run is too short to show any event"
+    for lab in present:
+        assert rows[lab].solver == pytest.approx(cf.event_time(lab), rel=1e-9), lab
+    assert rows["motionless_interval"].solver == pytest.approx(
+        cf.motionless_interval, rel=1e-9
+    )
+    assert rows["motionless_interval"].closed == cf.motionless_interval
+    assert rows["layer_width"].solver == pytest.approx(cf.layer_width, rel=1e-9)
+
+
+def test_headline_case_i_prime_matches_closed_form(model):
+    sc = Scenario(inflow="linear", v0=0.15, t_max=3.0)
+    res = model.result(sc)
+    cf = exact.empty_linear(hf.Material(), 0.15)
+    rows = _rows(res)
+    assert rows["front_speed"].solver == pytest.approx(cf.front_speed, rel=1e-9)
+    assert rows["static_slope"].solver == pytest.approx(
+        cf.static_slope / hf.Material().theta_f, rel=1e-9
+    )
+
+
+def test_paper_labels_name_the_solver_events_as_the_closed_form_does():
+    mat = hf.Material()
+    cf = exact.critical_pile(mat, 0.1, 1.0)
+    sol = hf.solve(hf.Problem(initial=hf.CriticalPile(d=1.0)), 6.0, method="exact")
+    for label, e in zip(paper_labels(sol.events, "ii"), sol.events, strict=True):
+        if label:
+            assert e.t == pytest.approx(cf.event_time(label), rel=1e-9), label
+
+
+def test_frame_is_exact_and_front_speed_matches(model):
+    sc = Scenario()
+    res = model.result(sc)
+    cf = exact.empty_constant(hf.Material(), 0.1)
+    for t in (0.5, 1.5, 2.9):
+        fr = model.frame(res, t)
+        assert fr.t == t
+        assert fr.front == pytest.approx(float(cf.front(t)), rel=1e-9)
+        assert fr.front_speed == pytest.approx(float(cf.front_speed(t)), rel=1e-6)
+        assert fr.front_speed_closed == pytest.approx(float(cf.front_speed(t)))
+        assert fr.wall_height == pytest.approx(float(cf.wall_height(t)), rel=1e-9)
+        # The drawn polyline of h is the exact profile at its nodes.
+        inside = fr.x_h >= fr.front
+        np.testing.assert_allclose(
+            fr.h[inside], cf.h(fr.x_h[inside], t), rtol=1e-9, atol=1e-12
+        )
+
+
+def test_result_is_cached_per_scenario(model):
+    sc = Scenario(r0=0.12)
+    assert model.result(sc) is model.result(Scenario(r0=0.12))
+    assert model.result(dataclasses.replace(sc, r0=0.13)) is not model.result(sc)
+
+
+def test_cache_is_bounded():
+    m = ExplorerModel(cache_size=2)
+    for r0 in (0.1, 0.11, 0.12):
+        m.result(Scenario(r0=r0, t_max=1.0))
+    assert len(m._cache) == 2
+
+
+@pytest.mark.parametrize(
+    "scenario",
+    [
+        Scenario(),
+        Scenario(case="critical", d=0.7, v_u=2.0),
+        Scenario(case="table", inflow="table", method="grid", dx=0.02, t_max=2.0),
+        Scenario(inflow="linear", v0=0.2, theta_f=0.4),
+    ],
+    ids=["i", "ii", "tables-grid", "i'"],
+)
+def test_toml_round_trip_through_the_config_loader(model, scenario):
+    text = model.toml_text(scenario)
+    cfg = loads_config(text)
+    assert cfg == scenario.config()
+    assert cfg.problem == scenario.problem()
+    assert cfg.solver.method == scenario.method
+    assert cfg.output.t_end == scenario.t_max
+
+
+def test_netcdf_bytes_load_back(model, tmp_path):
+    from heapflow import io as hio
+
+    res = model.result(Scenario(case="critical"))
+    data = model.netcdf_bytes(res)
+    assert data[:4] == b"\x89HDF"
+    path = tmp_path / "explore.nc"
+    path.write_bytes(data)
+    back = hio.load(path)
+    assert back.problem == res.solution.problem
+    assert back.method == "exact"
+    np.testing.assert_array_equal(back.t, res.solution.t)
+    np.testing.assert_array_equal(back.h, res.solution.h)
+    assert len(back.events) == len(res.solution.events)
+
+
+def test_grid_method_gives_frames_and_headline(model):
+    sc = Scenario(method="grid", t_max=2.0)
+    res = model.result(sc)
+    assert res.solution.method == "grid"
+    fr = model.frame(res, 1.0)
+    assert fr.t == pytest.approx(1.0)
+    cf = exact.empty_constant(hf.Material(), 0.1)
+    # The grid front is within a few cells of the closed form.
+    dx = res.solution.options["dx"]
+    assert abs(fr.front - float(cf.front(fr.t))) < 5 * dx
+    assert math.isnan(_rows(res)["v0_star"].solver)
+
+
+@pytest.mark.parametrize(
+    "changes, word",
+    [
+        ({"theta_f": 0.0}, "theta_f"),
+        ({"r0": -0.1}, "r0"),
+        ({"v_u": -1.0}, "v_u"),
+        ({"t_max": 0.0}, "t_end"),
+        ({"case": "critical", "d": -1.0}, "d"),
+        ({"case": "table", "pile_table": "-1, 0\n0.5, 0.2"}, "TablePile.x"),
+        ({"case": "table", "pile_table": "-1; zero"}, "line 1"),
+        ({"inflow": "table", "inflow_table": ""}, "empty"),
+        ({"method": "grid", "dx": -0.1}, "dx"),
+        ({"theta_f": math.nan}, "theta_f"),
+    ],
+)
+def test_bad_values_raise_the_library_value_error(model, changes, word):
+    sc = dataclasses.replace(Scenario(), **changes)
+    with pytest.raises(ValueError, match=word):
+        model.result(sc)
+
+
+def test_unsupported_exact_case_is_a_value_error(model):
+    # A pile with a vertical step: the exact solver refuses and says so.
+    sc = Scenario(case="table", pile_table="-1, 0.3\n0, 0.3", t_max=3.0)
+    with pytest.raises(ValueError, match="grid"):
+        model.result(sc)
+
+
+def test_tables_parse_and_format():
+    a, b = parse_table("# x, h\n-1, 0\n-0.5 0.2\n\n0;0.3\n", ("x", "h"))
+    assert a == (-1.0, -0.5, 0.0) and b == (0.0, 0.2, 0.3)
+    assert parse_table(format_table(a, b), ("x", "h")) == (a, b)
+
+
+def test_foot_of_a_jump_and_of_a_ramp():
+    jump = hf.PiecewiseLinear([-1.0, -1.0, 0.0], [0.0, 0.3, 0.5])
+    ramp = hf.PiecewiseLinear([-2.0, -1.0, 0.0], [0.0, 0.3, 0.5])
+    assert foot(jump) == -1.0
+    assert foot(ramp) == -2.0

@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from .._checks import check_times as _check_times
 from ..diagnostics import foot, kinks, wall_extrapolate
 from ..events import Event, EventKind
 from ..params import Model, Problem
@@ -46,24 +47,6 @@ def _check_positive(name: str, value, allowed: str) -> float:
     if not math.isfinite(val) or val <= 0.0:
         raise ValueError(f"{name} = {value!r}; {allowed}")
     return val
-
-
-def _check_times(t_end, t_eval) -> tuple[float, np.ndarray | None]:
-    t_end = _check_positive("t_end", t_end, "it must be finite and > 0")
-    if t_eval is None:
-        return t_end, None
-    te = np.asarray(t_eval, dtype=float).reshape(-1)
-    if te.size == 0:
-        raise ValueError("t_eval is empty; give at least one time in [0, t_end]")
-    bad = ~np.isfinite(te) | (te < 0.0) | (te > t_end)
-    if bad.any():
-        raise ValueError(
-            f"t_eval contains {te[bad][0]!r}; every output time must lie in "
-            f"[0, t_end] = [0, {t_end!r}]"
-        )
-    if np.any(np.diff(te) < 0.0):
-        raise ValueError("t_eval must be sorted in increasing order")
-    return t_end, te
 
 
 def _check_r0(values: np.ndarray, times: np.ndarray) -> None:

@@ -26,6 +26,7 @@ import heapflow as hf
 from heapflow import exact
 from heapflow.grid import _kernels as K
 from heapflow.grid import _reference as R
+from heapflow.grid.solver import char_substeps
 
 
 @njit(cache=True)
@@ -57,13 +58,30 @@ def _state(n, rng):
     return r, h
 
 
+NU_U = 1 / 0.3  # the paper's v_u / v: h climbs 3.3 cells per characteristic step
+
+
 def throughput(n: int, steps: int, order: int, backend, rng) -> float:
-    """Cell updates per second of ``advance`` (one step = one update of each cell)."""
+    """Cell updates per second of ``advance`` (one step = one update of each cell).
+
+    ``order`` 0 is the characteristic scheme (``char_advance``, with the paper's
+    v_u / v and the driver's number of h sub-steps).
+    """
     r, h = _state(n, rng)
     work = [np.empty(n) for _ in range(4)]
     r_in = np.full(steps, 0.1)
-    backend.advance(r.copy(), h.copy(), r_in[:1], 0.3, 0.45, 0.005, order, *work)
-    dt = _best(lambda: backend.advance(r, h, r_in, 0.3, 0.45, 0.005, order, *work), 3)
+    if order == 0:
+        k = char_substeps(NU_U)
+
+        def run(rr, hh, ri):
+            backend.char_advance(rr, hh, ri, NU_U, 0.005, k, *work[:3])
+    else:
+
+        def run(rr, hh, ri):
+            backend.advance(rr, hh, ri, 0.3, 0.45, 0.005, order, *work)
+
+    run(r.copy(), h.copy(), r_in[:1])
+    dt = _best(lambda: run(r, h, r_in), 3)
     return n * steps / dt
 
 
@@ -80,12 +98,15 @@ def kernel_table(quick: bool) -> str:
     for n, bw in ((10**4, bw_small), (big, bw_big)):
         steps_nb = max(2, int(2e8 // n)) if not quick else max(2, int(2e7 // n))
         steps_np = max(1, int(2e6 // n)) if n < 10**6 else 1
-        for order, name in ((1, "upwind"), (2, "muscl")):
+        k = char_substeps(NU_U)
+        for order, name in ((0, "characteristic"), (1, "upwind"), (2, "muscl")):
             nb = throughput(n, steps_nb, order, K, rng)
             npy = throughput(n, steps_np, order, R, rng)
             # Per cell update: an upwind stage reads r, h and writes the other pair
-            # (32 B, ping-pong); muscl runs two stages (64 B) and the average (48 B).
-            bytes_per = 32.0 if order == 1 else 112.0
+            # (32 B, ping-pong); muscl runs two stages (64 B) and the average (48 B);
+            # the characteristic step writes r, h (32 B) and then, per h sub-step,
+            # copies h (16 B) and reads it back with r, h (32 B).
+            bytes_per = {0: 32.0 + 48.0 * k, 1: 32.0, 2: 112.0}[order]
             bound = bw / bytes_per
             rows.append(
                 f"| {n:.0e} | {name} | {nb:.2e} | {npy:.2e} | {nb / npy:.0f} | "
@@ -104,14 +125,15 @@ def work_precision(quick: bool) -> str:
     ex = exact.empty_constant(mat, 0.1)
     t = float(ex.event_time(20))
     p = hf.Problem(material=mat, inflow=hf.ConstantInflow(r0=0.1))
-    hf.solve(p, 0.1, dx=0.01, scheme="upwind")  # JIT warm-up
+    hf.solve(p, 0.1, dx=0.01, scheme="characteristic")  # JIT warm-up
+    hf.solve(p, 0.1, dx=0.01, scheme="upwind")
     hf.solve(p, 0.1, dx=0.01, scheme="muscl")
     ns = (10, 20, 40, 80) if quick else (10, 20, 40, 80, 160)
     rows = [
         "| scheme | dx = L/n | cells | steps | CPU [s] | L1(h) | L1(r) | |front err| |",
         "|---|---|---|---|---|---|---|---|",
     ]
-    for scheme in ("upwind", "muscl"):
+    for scheme in ("characteristic", "upwind", "muscl"):
         for n in ns:
             sol = hf.solve(
                 p, t, t_eval=[t], dx=ex.layer_width / n, scheme=scheme, n_record=3

@@ -127,3 +127,19 @@ def test_masses_of_piles():
     # A ramp to x = -1, then flat to the wall.
     assert pile.mass(0.5) == pytest.approx(0.5 + 1.0)
     assert Problem(initial=CriticalPile(d=2.0)).initial_mass() == pytest.approx(1.0)
+
+
+def test_poured_follows_the_model():
+    """Eq. (e2001) with each flux: v r0, g r0^2 / 2, times 2 pi a on the cone."""
+    from heapflow import Model
+
+    inflow = TableInflow(t=(0.5, 1.0, 2.0), r0=(0.1, 0.3, 0.05))
+    t = np.linspace(0.0, 3.0, 30001)
+    f = inflow.thickness(t) ** 2
+    int_sq = np.concatenate(([0.0], np.cumsum(0.5 * (f[1:] + f[:-1]) * np.diff(t))))
+    lin = Problem(inflow=inflow, model=Model(velocity="linear", g=2.0))
+    np.testing.assert_allclose(lin.poured(t), int_sq, rtol=1e-6, atol=1e-10)
+    cone = Problem(inflow=inflow, model=Model(geometry="axisymmetric", feed_radius=0.2))
+    plane = Problem(inflow=inflow)
+    np.testing.assert_allclose(cone.poured(t), 2 * np.pi * 0.2 * plane.poured(t))
+    assert plane.poured(3.0) == pytest.approx(plane.material.v * inflow.cumulative(3.0))

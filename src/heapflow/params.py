@@ -487,5 +487,39 @@ class Problem:
         return self.initial.mass(self.material.theta_f)
 
     def poured(self, t):
-        """Grains poured through the wall up to t, v * int r0 dt [L^2], Eq. (e2001)."""
-        return self.material.v * self.inflow.cumulative(t)
+        """Grains poured through the wall up to t [L^2], Eq. (e2001).
+
+        v * int r0 dt for the paper's model; with v(r) = g r / 2 the flux is
+        g r0^2 / 2; on the cone both are multiplied by the perimeter 2 pi a of the
+        feeding disk (a volume [L^3] then).
+        """
+        m = self.model
+        if m.velocity == "linear":
+            out = 0.5 * m.g * _cumulative_square(self.inflow, t)
+        else:
+            out = self.material.v * self.inflow.cumulative(t)
+        if m.geometry == "axisymmetric":
+            out = 2.0 * math.pi * m.feed_radius * out
+        return out
+
+
+def _cumulative_square(inflow: Inflow, t):
+    """Integral of r0(t')^2 over [0, t] [L^2 T], exact for the piecewise-linear data."""
+    t = np.asarray(t, dtype=float)
+    if isinstance(inflow, ConstantInflow):
+        return inflow.r0**2 * t
+    if isinstance(inflow, LinearInflow):
+        return inflow.v0**2 * t**3 / 3.0
+    # A table: r0 is linear between nodes and constant outside them, so on each
+    # piece the integral of r0^2 is dt (a^2 + a b + b^2) / 3.
+    nodes = np.unique(np.concatenate(([0.0], np.asarray(inflow.t))))
+    vals = np.interp(nodes, inflow.t, inflow.r0)
+    a, b = vals[:-1], vals[1:]
+    cum = np.concatenate(
+        ([0.0], np.cumsum(np.diff(nodes) * (a * a + a * b + b * b) / 3))
+    )
+    idx = np.clip(np.searchsorted(nodes, t, side="right") - 1, 0, len(nodes) - 1)
+    r_left = vals[idx]
+    r_t = np.interp(t, inflow.t, inflow.r0)
+    dt = t - nodes[idx]
+    return cum[idx] + dt * (r_left**2 + r_left * r_t + r_t**2) / 3.0

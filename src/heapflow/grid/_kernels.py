@@ -253,15 +253,26 @@ def char_step(r, h, r_in, frac, nu_u, theta_dx, k, r_out, h_out, tmp):
     m = int(np.floor(s))
     w = s - m  # the foot lies between cells i - m - 1 (weight w) and i - m
     src = s * theta_dx
-    for _ in range(k):
-        for i in range(n):
-            tmp[i] = h_out[i]
-        for i in range(n):
+    # Ping-pong between h_out and tmp: each sub-step reads one and writes the other,
+    # so no copy pass is needed (one at the end if the result lands in tmp).
+    for sub in range(k):
+        hs = h_out if sub % 2 == 0 else tmp
+        hd = tmp if sub % 2 == 0 else h_out
+        # Near the left end the foot may fall off the grid: cells there hold h[0]
+        # (bare bed). Further right the stencil is always inside, without branches.
+        lead = min(m + 1, n)
+        for i in range(lead):
             j = i - m
-            a = tmp[j] if j >= 0 else tmp[0]
-            b = tmp[j - 1] if j - 1 >= 0 else tmp[0]
-            ex = tmp[i] - ((1.0 - w) * a + w * b + src)
-            r_out[i], h_out[i] = settle(r_out[i], tmp[i], ex)
+            a = hs[j] if j >= 0 else hs[0]
+            b = hs[j - 1] if j - 1 >= 0 else hs[0]
+            ex = hs[i] - ((1.0 - w) * a + w * b + src)
+            r_out[i], hd[i] = settle(r_out[i], hs[i], ex)
+        for i in range(lead, n):
+            ex = hs[i] - ((1.0 - w) * hs[i - m] + w * hs[i - m - 1] + src)
+            r_out[i], hd[i] = settle(r_out[i], hs[i], ex)
+    if k % 2 == 1:
+        for i in range(n):
+            h_out[i] = tmp[i]
 
 
 @njit(cache=True)

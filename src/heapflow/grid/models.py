@@ -39,6 +39,7 @@ from .solver import (
     _inflow_means,
     _initial_extent,
     char_substeps,
+    pad_outputs,
 )
 
 __all__ = ["MODEL_SCHEMES", "model_weights", "solve_models"]
@@ -331,11 +332,7 @@ def solve_models(
     n_final = r.size
     x = _centres(n_final, dx)
     wc, _ = model_weights(n_final, dx, a)
-    R = np.zeros((len(out_r), n_final))
-    H = np.zeros((len(out_h), n_final))
-    for j, (rr, hh) in enumerate(zip(out_r, out_h, strict=True)):
-        R[j, n_final - rr.size :] = rr
-        H[j, n_final - hh.size :] = hh
+    R, H = pad_outputs(out_r, out_h, n_final)
     t_out = np.array([s for s, _ in out_n])
     total = (R + H) @ wc[:-1] * scale
     poured_out = mass0 + np.array([b for _, b in out_n])

@@ -389,11 +389,7 @@ def solve_grid(
     wall_s = time.perf_counter() - t0_wall
     n_final = r.size
     x = _centres(n_final, dx)
-    R = np.zeros((len(out_r), n_final))
-    H = np.zeros((len(out_h), n_final))
-    for j, (rr, hh) in enumerate(zip(out_r, out_h, strict=True)):
-        R[j, n_final - rr.size :] = rr
-        H[j, n_final - hh.size :] = hh
+    R, H = pad_outputs(out_r, out_h, n_final)
     t_out = np.array([a for a, _ in out_n])
     total = (R + H).sum(axis=1) * dx
     poured_out = mass0 + np.array([b for _, b in out_n])
@@ -440,6 +436,20 @@ def solve_grid(
         message=f"grid solver ({scheme}) reached t_end = {t_end!r}",
         stats=stats,
     )
+
+
+def pad_outputs(out_r, out_h, n_final: int) -> tuple[np.ndarray, np.ndarray]:
+    """Stack the output states into (n_t, n_final) arrays.
+
+    The grid only ever grows to the left, so an earlier, shorter state is the right
+    end of the final grid; the cells added later held r = h = 0 then.
+    """
+    R = np.zeros((len(out_r), n_final))
+    H = np.zeros((len(out_h), n_final))
+    for j, (rr, hh) in enumerate(zip(out_r, out_h, strict=True)):
+        R[j, n_final - rr.size :] = rr
+        H[j, n_final - hh.size :] = hh
+    return R, H
 
 
 def char_substeps(nu_u: float) -> int:

@@ -40,6 +40,7 @@ __all__ = [
     "Number",
     "critical_rate",
     "event_times",
+    "paper_labels",
     "exact_case_i",
     "exact_case_ii",
     "exact_case_linear",
@@ -82,11 +83,6 @@ def event_times(sol, kinds: EventKind | Sequence[EventKind]) -> list[float]:
             continue
         out.append(t)
     return out
-
-
-def _nth(ts: Sequence[float], n: int) -> float | None:
-    """The n-th (1-based) entry, or None."""
-    return float(ts[n - 1]) if 1 <= n <= len(ts) else None
 
 
 def foot_of(r, h) -> float:
@@ -221,17 +217,75 @@ def _wall_h(sol, t: float) -> float:
 # ------------------------------------------------------------ exact: case (i)
 
 
+# The events that bend the front in case (i): the exact solver's, or a grid run's
+# detected corners.
+_FRONT_BENDS = (
+    EventKind.JUMP_VANISHES,
+    EventKind.BREAK_REACHES_FRONT,
+    EventKind.FRONT_KINK,
+)
+
+
+def paper_labels(events: Sequence, case: str | None) -> list[str]:
+    """The paper's labels of a solution's events, in the order of the events.
+
+    Case (i) (Fig. 2): the jump at the front vanishes at t1 and downhill breaks
+    overtake the front at t3, t5, ...; uphill breaks reach the wall at t2, t4, ...
+    Case (ii) (Fig. 6): the front reaches the foot of the pile at t-1, breaks reach the
+    wall at t0, t2-, t2, t4-, ...; the front stops at t1-, t3-, ... and restarts at
+    t1, t3, ... A grid run's front and wall kinks are labelled the same way in
+    case (i). Other events, and other cases, get ``""``.
+    """
+    labels = [e.label for e in events]
+    if case == "i":
+        odd = even = 0
+        for i, e in enumerate(events):
+            if e.kind in _FRONT_BENDS:
+                odd += 1
+                labels[i] = f"t{2 * odd - 1}"
+            elif e.kind in (EventKind.BREAK_REACHES_WALL, EventKind.WALL_KINK):
+                even += 1
+                labels[i] = f"t{2 * even}"
+    elif case == "ii":
+        wall = stops = restarts = 0
+        seen_foot = False
+        for i, e in enumerate(events):
+            if e.kind is EventKind.FRONT_REACHES_PILE_BREAK and not seen_foot:
+                seen_foot = True
+                labels[i] = "t-1"
+            elif e.kind is EventKind.BREAK_REACHES_WALL:
+                # t0, t2-, t2, t4-, t4, ...
+                m, minus = (wall + 1) // 2, wall % 2 == 1
+                labels[i] = f"t{2 * m}" + ("-" if minus else "")
+                wall += 1
+            elif e.kind is EventKind.FRONT_STOPS:
+                stops += 1
+                labels[i] = f"t{2 * stops - 1}-"
+            elif e.kind is EventKind.FRONT_RESTARTS:
+                restarts += 1
+                labels[i] = f"t{2 * restarts - 1}"
+    return labels
+
+
+def _labelled_times(sol, case: str) -> dict[str, float]:
+    """Event times of a solution by the paper's labels (see :func:`paper_labels`)."""
+    return {
+        lab: float(e.t)
+        for lab, e in zip(paper_labels(sol.events, case), sol.events, strict=True)
+        if lab
+    }
+
+
 def _case_i_times(sol) -> dict[int, float]:
-    """t_n of case (i) from the event kinds: odd n, the jump vanishing (n = 1) or a
-    downhill break reaching the front; even n, a break reaching the wall."""
-    odd = event_times(sol, (EventKind.JUMP_VANISHES, EventKind.BREAK_REACHES_FRONT))
-    even = event_times(sol, EventKind.BREAK_REACHES_WALL)
+    """t_n of case (i), by the paper's labels of the events (t_0 = 0)."""
     out = {0: 0.0}
-    for m, t in enumerate(odd, start=1):
-        out[2 * m - 1] = t
-    for m, t in enumerate(even, start=1):
-        out[2 * m] = t
+    out.update({int(lab[1:]): t for lab, t in _labelled_times(sol, "i").items()})
     return out
+
+
+def _case_ii_times(sol) -> dict[str, float | None]:
+    """Case (ii) instants by the paper's labels (Eqs. e13001, e13002)."""
+    return dict(_labelled_times(sol, "ii"))
 
 
 def exact_case_i(sol, n_max: int = 6, m_max: int = 3) -> dict[str, Number]:
@@ -318,27 +372,6 @@ def exact_case_i(sol, n_max: int = 6, m_max: int = 3) -> dict[str, Number]:
 
 
 # ----------------------------------------------------------- exact: case (ii)
-
-
-def _case_ii_times(sol) -> dict[str, float | None]:
-    """Case (ii) instants by the paper's labels, from the event kinds.
-
-    t_-1: the jump front reaches the foot of the pile. t_{2m-1}^- / t_{2m-1}: the m-th
-    stop / restart of the front. Breaks reaching the wall alternate t_0, t_2^-, t_2,
-    t_4^-, t_4, ... (Eq. e13001: t_{2m-2} < t_{2m}^- < t_{2m}).
-    """
-    stops = event_times(sol, EventKind.FRONT_STOPS)
-    restarts = event_times(sol, EventKind.FRONT_RESTARTS)
-    walls = event_times(sol, EventKind.BREAK_REACHES_WALL)
-    reach = event_times(sol, EventKind.FRONT_REACHES_PILE_BREAK)
-    out: dict[str, float | None] = {"t-1": _nth(reach, 1)}
-    for m in range(1, max(len(stops), len(restarts)) + 1):
-        out[f"t{2 * m - 1}-"] = _nth(stops, m)
-        out[f"t{2 * m - 1}"] = _nth(restarts, m)
-    for k, t in enumerate(walls, start=1):
-        label = "t0" if k == 1 else f"t{k // 2 * 2}" + ("-" if k % 2 == 0 else "")
-        out[label] = t
-    return out
 
 
 # The instants measured on case (ii); t_4^- and t_5^- only close fit windows.

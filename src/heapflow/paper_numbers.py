@@ -40,7 +40,6 @@ __all__ = [
     "Number",
     "critical_rate",
     "event_times",
-    "paper_labels",
     "exact_case_i",
     "exact_case_ii",
     "exact_case_linear",
@@ -49,6 +48,7 @@ __all__ = [
     "grid_case_ii",
     "grid_case_linear",
     "line_corner",
+    "paper_labels",
     "rolling_over_static",
 ]
 

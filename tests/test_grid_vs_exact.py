@@ -31,12 +31,20 @@ CASES = {
         hf.TableInflow(t=(0.0, 2.0, 4.0), r0=(0.05, 0.15, 0.08)),
         1.0,
     ),
+    "steep wall, inflow stops (eroding tail)": (
+        hf.TablePile(x=(-2.5, -1.5, 0.0), h=(0.0, 0.3, 1.2)),
+        hf.TableInflow(t=(0.0, 1.0, 1.2), r0=(0.1, 0.1, 0.0)),
+        1.0,
+    ),
     "ramp, v_u < v": (
         hf.TablePile(x=(-1.5, -1.0, 0.0), h=(0.0, 0.35, 0.5)),
         hf.ConstantInflow(r0=0.15),
         0.5,
     ),
 }
+
+# Cases whose grid foot does not converge in position (see the test), with the bound.
+FOOT_TAIL = {"steep wall, inflow stops (eroding tail)": 0.01}
 
 
 def _errors(name):
@@ -67,12 +75,18 @@ def test_grid_converges_to_the_exact_solver(name):
     fit_h = -np.polyfit(k, np.log2(e[:, 0]), 1)[0]
     msg = f"{name}: L1(h) = {e[:, 0]}, front = {e[:, 1]}, order of h {fit_h:.2f}"
     print(msg)
-    # Measured: order of h 0.98, 0.89, 0.98 for the three cases.
+    # Measured: order of h 0.98, 0.89, 0.98, 0.98 for the four cases.
     assert fit_h >= 0.8, msg
     assert np.all(np.diff(e[:, 0]) < 0), msg
     # The foot: within about a cell, converging where it moves (where it sits on
     # the pile's own foot, static, it is exact). Measured: at most 0.7 dx, and
     # front orders 0.88, 0.81, 0.71.
+    if name in FOOT_TAIL:
+        # Where a jump front dies on a bare bed the grid leaves a film O(dx) thick
+        # that reaches a fixed ~0.007 beyond the exact foot (docs/method.md): its
+        # mass goes to zero, its reach does not. Measured 0, 0, 0.0047.
+        assert np.all(e[:, 1] <= FOOT_TAIL[name]), msg
+        return
     assert np.all(e[:, 1] <= 1.0 * np.asarray(DXS)), msg
     if e[0, 1] > 1e-6:
         fit_f = -np.polyfit(k, np.log2(e[:, 1]), 1)[0]

@@ -321,3 +321,143 @@ def test_vertical_step_is_a_clear_error():
 def test_unknown_option():
     with pytest.raises(ValueError, match=r"unknown option.*'dx'"):
         hf.solve(hf.Problem(), 1.0, method="exact", dx=0.1)
+
+
+# ------------------------------------------- tails, restarts and harsh piles
+
+
+def _total(run, t):
+    r, h = run.state(float(t))
+    lo = min(r.x[0], h.x[0]) - 1.0
+    return r.integral(lo, 0.0) + h.integral(lo, 0.0)
+
+
+def test_an_eroding_tail_leaves_at_v_with_a_jump():
+    """Pouring stops over a layer that erodes a steep pile: the last grain leaves
+    the wall at v and r jumps behind it, growing at v_u (h_x - theta_f)."""
+    pile = hf.TablePile(x=(-2.5, -1.5, 0.0), h=(0.0, 0.3, 1.2))  # slope 0.6 > 0.5
+    inflow = hf.TableInflow(t=(0.0, 1.0, 1.2), r0=(0.1, 0.1, 0.0))
+    for v_u in (0.5, 1.0, 1 / 0.3):
+        material = hf.Material(v=1.0, v_u=v_u, theta_f=0.5)
+        prob = problem(material, inflow, pile)
+        run = run_exact(prob, 4.0)
+        for t in (1.3, 1.5, 1.7):
+            x_tail = -1.0 * (t - 1.2)
+            r, h = run.state(t)
+            eps = 1e-10
+            assert r(x_tail + eps) == 0.0
+            hx = (h(x_tail - 1e-4) - h(x_tail - 2e-4)) / 1e-4
+            # The jump equals the erosion along the characteristic since it left
+            # the wall (the layer's h_x there is constant over this short time).
+            assert hx > 0.5
+            assert r(x_tail - eps) == pytest.approx(v_u * (hx - 0.5) * (t - 1.2), 1e-5)
+        for t in np.linspace(0.0, 4.0, 41):
+            assert _total(run, t) == pytest.approx(
+                prob.initial_mass() + float(prob.poured(t)), rel=1e-12
+            )
+        assert_pde_holds(Dense(run), material, 4.0, n=300, seed=5, delta=1e-7)
+
+
+def test_pouring_onto_a_steep_wall_from_zero_starts_a_jump_front():
+    """r0 ramps up from zero over a pile steeper than critical at the wall."""
+    pile = hf.TablePile(x=(-2.0, 0.0), h=(0.0, 1.2))
+    inflow = hf.TableInflow(t=(0.0, 1.0, 2.0), r0=(0.0, 0.0, 0.1))
+    prob = problem(hf.Material(), inflow, pile)
+    run = run_exact(prob, 4.0)
+    r, _ = run.state(1.5)
+    # Behind a front moving at v from the wall since t = 1: r > 0 down to x = -0.5.
+    assert r(-0.5 + 1e-9) > 0.0 and r(-0.5 - 1e-9) == 0.0
+    for t in np.linspace(0.0, 4.0, 41):
+        assert _total(run, t) == pytest.approx(
+            prob.initial_mass() + float(prob.poured(t)), rel=1e-12
+        )
+    assert_pde_holds(Dense(run), prob.material, 4.0, n=300, seed=6, delta=1e-7)
+
+
+def test_inflow_that_touches_zero_then_rises_again():
+    """r0 falls to zero and rises at once: over a depositing layer the region lets
+    go of the wall (r would go negative on the characteristic leaving it) and a
+    jumpless front starts behind it."""
+    pile = hf.TablePile(x=(-2.0, -0.5, 0.0), h=(0.0, 0.3, 0.4))
+    inflow = hf.TableInflow(t=(0.0, 1.9, 2.0, 2.1), r0=(0.15, 0.15, 0.0, 0.15))
+    prob = problem(hf.Material(v_u=1 / 0.3), inflow, pile)
+    run = run_exact(prob, 5.0)
+    r, _ = run.state(2.05)
+    # New layer at the wall, a dry gap (the old tail left at more than v, the new
+    # front at less), the old layer below it.
+    assert r(0.0) > 0.0 and r(-0.05) == 0.0 and r(-0.1) > 0.0
+    for t in np.linspace(0.0, 5.0, 51):
+        assert _total(run, t) == pytest.approx(
+            prob.initial_mass() + float(prob.poured(t)), rel=1e-12
+        )
+        assert np.all(run.state(float(t))[0].y >= 0.0)
+    assert_pde_holds(Dense(run), prob.material, 5.0, n=300, seed=7, delta=1e-7)
+
+
+def test_a_tail_that_overtakes_stale_nodes_keeps_the_pile_ahead():
+    """A regression: a fast tail froze grains where an edge had been, and the
+    static pile ahead of that edge lost its anchor node. The grid converges to the
+    exact state at first order through that event (t = 7.07)."""
+    prob = problem(
+        hf.Material(v=1.0, v_u=1 / 0.3, theta_f=0.5),
+        hf.TableInflow(t=(0.0, 3.3573615, 3.3611970), r0=(0.1511409, 0.0, 0.1480715)),
+        hf.TablePile(
+            x=(-3.356634, -2.946917, -1.947696, -1.504889, -1.291427, -0.367425, 0.0),
+            h=(0.0, 0.0409717, 0.2907769, 0.3350576, 0.4631347, 0.5555349, 0.6473911),
+        ),
+    )
+    t_end = 9.0
+    run = run_exact(prob, t_end)
+    assert _total(run, t_end) == pytest.approx(
+        prob.initial_mass() + float(prob.poured(t_end)), rel=1e-12
+    )
+    _, h_exact = run.state(t_end)
+    errors = []
+    dxs = (0.01, 0.005, 0.0025)
+    for dx in dxs:
+        sol = hf.solve(prob, t_end, t_eval=[t_end], dx=dx)
+        edges = np.concatenate((sol.x - 0.5 * dx, [0.0]))
+        cum = np.array([h_exact.integral(edges[0], e) for e in edges])
+        errors.append(float(np.abs(sol.h[-1] - np.diff(cum) / dx).sum() * dx))
+    order = np.polyfit(np.log2(dxs), np.log2(errors), 1)[0]
+    print("L1(h)", errors, "order", order)  # measured 3.3e-3, 1.6e-3, 7.4e-4: 1.08
+    assert order >= 0.8 and errors[-1] < 2e-3
+
+
+def _harsh_problem(rng):
+    n = int(rng.integers(1, 7))
+    w = rng.uniform(0.2, 1.0, n)
+    s = rng.choice([0.0, 0.2, 0.5, 0.5, 0.8, 1.2], n)
+    xs = np.concatenate(([0.0], -np.cumsum(w)))[::-1]
+    hs = np.concatenate(([0.0], np.cumsum((s * w)[::-1])))
+    if rng.random() < 0.3:
+        inflow = hf.ConstantInflow(r0=float(rng.uniform(0.02, 0.3)))
+    else:
+        k = int(rng.integers(1, 4))
+        ts = np.sort(rng.uniform(0.5, 8.0, k))
+        rs = rng.uniform(0.0, 0.3, k + 1)
+        rs[rng.random(k + 1) < 0.3] = 0.0  # pauses, stops and restarts
+        inflow = hf.TableInflow(t=(0.0, *ts), r0=tuple(rs))
+    material = hf.Material(v=1.0, v_u=float(rng.choice([0.5, 1.0, 1 / 0.3])))
+    return problem(material, inflow, hf.TablePile(x=tuple(xs), h=tuple(0.5 * hs)))
+
+
+def test_a_harsh_random_family_runs_through():
+    """300 random piles (1-6 pieces up to 2.4 theta_f) under random table inflows
+    with pauses: grains conserved, r >= 0, and at most 2% refused, each refusal one
+    of the named unsupported cases. Measured: 298 of 300 for each of two seeds."""
+    rng = np.random.default_rng(1)
+    refused = []
+    for _ in range(300):
+        prob = _harsh_problem(rng)
+        try:
+            run = run_exact(prob, 10.0)
+        except ValueError as exc:
+            assert any(u in str(exc) for u in UNSUPPORTED), str(exc)
+            refused.append(str(exc))
+            continue
+        for t in np.linspace(0.0, 10.0, 11):
+            expected = prob.initial_mass() + float(prob.poured(t))
+            assert abs(_total(run, t) - expected) <= 1e-11 * max(expected, 1.0)
+            assert np.all(run.state(float(t))[0].y >= 0.0)
+    assert len(refused) <= 6, refused

@@ -10,9 +10,10 @@ conditions at the edges are derived in ``docs/method.md``.
 
 Supported: any number of rolling regions over any static pile (the pile may be
 steeper than critical: erosion), regions that split where the layer runs dry while
-depositing, the inflow stopping and starting again. Unsupported situations raise a
-ValueError that names them: a rolling layer that runs dry while eroding, two rolling
-regions that meet, a pile with a vertical step.
+depositing, tails over eroding layers (a jump at v), the inflow stopping, touching
+zero and starting again. Unsupported situations raise a ValueError that names them:
+a rolling layer that runs dry at an interior point while eroding, a layer that ends
+in a flat r = 0 stretch, a pile with a vertical step.
 """
 
 from __future__ import annotations
@@ -55,6 +56,14 @@ class ExactRun:
         self.t_end = float(t_end)
         self.max_events = int(max_events)
         self.inflow = problem.inflow
+        inflow = self.inflow
+        if isinstance(inflow, TableInflow):
+            r_max = max(inflow.r0)
+        elif isinstance(inflow, LinearInflow):
+            r_max = inflow.v0 * self.t_end
+        else:
+            r_max = inflow.r0
+        self.r_tiny = 1e-14 * max(r_max, 1e-300)  # r0 below this is no inflow
         xs, hs = problem.initial_profile()
         if hs[0] > 0.0 and xs[0] < 0.0:
             raise ValueError(
@@ -205,11 +214,14 @@ class ExactRun:
         if self._attached(regions):
             return regions
         r0, dr0 = self._inflow_piece(t)
-        if r0 <= 0.0 and dr0 <= 0.0:
+        if r0 <= self.r_tiny and dr0 <= 0.0:
             return regions
+        r0 = r0 if r0 > self.r_tiny else 0.0
         hv = self._static_value(static, regions, 0.0, t)
         hs = self._static_slope_left(static, regions, 0.0, t)
-        if r0 > 0.0:
+        if r0 > 0.0 or hs > self.th * (1 + 1e-12):
+            # A pile steeper than critical at the wall: the grains go over the brink
+            # as a jump front whose jump grows from zero (see _rebuild_lower).
             h = self._born_h(hv, hs, 0.0, t, self.v)
             edge = Edge(0.0, t, -self.v, "jump", hv)
         else:
@@ -282,6 +294,12 @@ class ExactRun:
                 dj = self._dr_along(seg, lo.speed)
                 if dj < 0.0:
                     best = min(best, t + self._r_at(seg, xe, t) / -dj)
+            up = reg.upper
+            if up is not None and up.mode == "tail jump":
+                seg = reg.segments[-1]
+                dj = self._dr_along(seg, up.speed)
+                if dj < 0.0:  # the jump behind an eroding tail shrinks to zero
+                    best = min(best, t + max(self._r_at(seg, up.x(t), t), 0.0) / -dj)
             # r at interior nodes is linear in t: where it reaches zero the region
             # splits in two.
             r_nodes = [
@@ -305,7 +323,9 @@ class ExactRun:
                                 f"pile at t = {tz!r}, x = {x + n.speed * (tz - t)!r} "
                                 "where it erodes (h_x > theta_f), " + _UNSUPPORTED
                             )
-        # Two regions meeting (the upper end of one, the lower edge of the next).
+        # Two regions meeting (the upper end of one, the lower edge of the next). Tails
+        # move downhill at v or faster and lower edges at v or slower, so this is a
+        # safety net that should never fire.
         for j in range(len(regions) - 1):
             u, lo = regions[j].upper, regions[j + 1].lower
             ds = u.speed - lo.speed
@@ -340,6 +360,16 @@ class ExactRun:
 
     def _settle_static(self, static: Static, regions, t: float) -> Static:
         """Write the frozen pieces in; keep static nodes only outside the regions."""
+        # Pin the pile ahead of each lower edge first: the stale node that anchors
+        # the piece ahead may lie where a tail has frozen new grains since.
+        for reg in regions:
+            xl = reg.lower.x(t)
+            hl = static.value(xl)
+            pts = sorted(
+                [(x, h) for x, h in zip(static.x, static.h, strict=True) if x != xl]
+                + [(xl, hl)]
+            )
+            static = Static(tuple(p[0] for p in pts), tuple(p[1] for p in pts))
         for reg in regions:
             for e in (reg.lower, reg.upper):
                 piece = e.frozen(t) if e is not None else None
@@ -405,7 +435,16 @@ class ExactRun:
                 static = self._freeze_region(static, w, t)
                 events.append(Event(t=t, x=w[0].x(t), kind=EventKind.ROLLING_CLOSES))
         work = alive
-        # 4. A region that no longer carries any grains freezes where it is; one
+        # 4. The inflow stopped: the top region lets go of the wall.
+        # It also lets go when r0 only touches zero over a depositing layer: r would
+        # go below zero on the characteristic leaving the wall (dr/dt = v_u (h_x -
+        # theta_f) < 0 there), so a dry stretch opens and a new front starts.
+        r0, dr0 = self._inflow_piece(t)
+        if work and work[-1][3] is None and r0 <= self.r_tiny:
+            wall_hx = work[-1][1][-1].h.sx
+            if dr0 <= 0.0 or wall_hx < self.th * (1 - 1e-12):
+                work[-1][3] = Edge(0.0, t, 0.0, "tail", work[-1][1][-1].h.at(0.0, t))
+        # 5. A region that no longer carries any grains freezes where it is; one
         # whose r reached zero at an interior minimum splits in two.
         split = []
         for w in work:
@@ -415,10 +454,6 @@ class ExactRun:
                 continue
             split.extend(self._split(w, t, tol))
         work = split
-        # 5. The inflow stopped: the top region lets go of the wall.
-        r0, dr0 = self._inflow_piece(t)
-        if work and work[-1][3] is None and r0 <= 1e-14 and dr0 <= 0.0:
-            work[-1][3] = Edge(0.0, t, 0.0, "tail", work[-1][1][-1].h.at(0.0, t))
         # 6. The edges: each tail first (the lower edge above it may start on it).
         regs: list[Region] = []
         for w in work:
@@ -609,11 +644,17 @@ class ExactRun:
         xu = up.x(t)
         hx = seg.h.sx
         r_x = seg.q.sx - self.k * hx
-        if hx > self.th * (1 + 1e-9):
-            raise ValueError(
-                f"method='exact': the upper end of a rolling layer at t = {t!r}, "
-                f"x = {xu!r} lies where it erodes (h_x > theta_f), " + _UNSUPPORTED
-            )
+        jumping = up.mode == "tail jump" and self._r_at(seg, xu, t) > 1e-12 * (
+            1.0 + abs(seg.q.at(xu, t))
+        )
+        if hx > self.th * (1 + 1e-9) or jumping:
+            # Where the layer erodes, r grows along every characteristic that leaves
+            # the tail, while the static pile above feeds nothing: the last grain
+            # leaves at v and r jumps from 0 behind it, the jump changing at
+            # dr/dt = v_u (h_x - theta_f) along x + v t.
+            s = -self.v
+            freeze = hx + self.vu * (self.th - hx) / s
+            return Edge(xu, t, s, "tail jump", seg.h.at(xu, t), freeze)
         if r_x >= -1e-14 * (1.0 + abs(seg.q.sx)):
             raise ValueError(
                 f"method='exact': at t = {t!r}, x = {xu!r} the rolling layer ends "

@@ -94,9 +94,11 @@ class Edge:
 
     A lower edge has the static pile downhill of it; mode "jump" (r jumps from 0;
     moves at -v), "advancing" (r = 0, moves downhill), "receding" (r = 0, climbs,
-    freezing grains behind it) or "still". An upper edge (mode "tail") has the static
-    pile uphill of it: the upper end of a rolling layer that no longer reaches the
-    wall, retreating downhill and freezing grains behind it.
+    freezing grains behind it) or "still". An upper edge has the static pile uphill of
+    it: the upper end of a rolling layer that no longer reaches the wall, retreating
+    downhill and freezing grains behind it, with r = 0 there (mode "tail", faster than
+    v where the layer deposits) or, where the layer erodes, moving at v with r jumping
+    from 0 behind it (mode "tail jump").
 
     ``freeze`` is the slope of the static piece the edge has been laying down since
     (x0, t0), where the static height was ``h0``; None if it freezes nothing.

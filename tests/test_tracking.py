@@ -461,3 +461,29 @@ def test_a_harsh_random_family_runs_through():
             assert abs(_total(run, t) - expected) <= 1e-11 * max(expected, 1.0)
             assert np.all(run.state(float(t))[0].y >= 0.0)
     assert len(refused) <= 6, refused
+
+
+@pytest.mark.parametrize("v_u", [0.5, 1.0, 1 / 0.3])
+def test_solver_events_carry_the_papers_labels(v_u):
+    material = hf.Material(v_u=v_u)
+    sol = hf.solve(hf.Problem(material=material), 30.0, method="exact")
+    closed = exact.empty_constant(material, 0.1)
+    labelled = [e for e in sol.events if e.label]
+    assert len(labelled) >= 10
+    for e in labelled:
+        n = int(e.label[1:])
+        assert e.t == pytest.approx(closed.event_time(n), rel=1e-10), e
+    sol = hf.solve(
+        hf.Problem(material=material, initial=hf.CriticalPile(d=1.0)),
+        8.0,
+        method="exact",
+    )
+    closed = exact.critical_pile(material, 0.1, 1.0)
+    labelled = [e for e in sol.events if e.label]
+    assert {"t-1", "t0", "t1-", "t1"} <= {e.label for e in labelled}
+    for e in labelled:
+        assert e.t == pytest.approx(closed.event_time(e.label), rel=1e-10), e
+    # Not a paper case: no labels.
+    pile = hf.TablePile(x=(-1.0, 0.0), h=(0.0, 0.2))
+    sol = hf.solve(hf.Problem(material=material, initial=pile), 5.0, method="exact")
+    assert sol.events and not any(e.label for e in sol.events)

@@ -9,9 +9,10 @@ instant where there is one (``"t3"``, ``"t1-"``). Core module: no heavy imports.
 from __future__ import annotations
 
 import enum
+from collections.abc import Sequence
 from dataclasses import dataclass
 
-__all__ = ["Event", "EventKind", "FrontKind"]
+__all__ = ["Event", "EventKind", "FrontKind", "paper_labels"]
 
 
 class EventKind(enum.Enum):
@@ -61,3 +62,53 @@ class Event:
     x: float
     kind: EventKind
     label: str = ""
+
+
+# The events that bend the front in case (i): the exact solver's, or a grid run's
+# detected corners.
+_FRONT_BENDS = (
+    EventKind.JUMP_VANISHES,
+    EventKind.BREAK_REACHES_FRONT,
+    EventKind.FRONT_KINK,
+)
+
+
+def paper_labels(events: Sequence, case: str | None) -> list[str]:
+    """The paper's labels of a solution's events, in the order of the events.
+
+    Case (i) (Fig. 2): the jump at the front vanishes at t1 and downhill breaks
+    overtake the front at t3, t5, ...; uphill breaks reach the wall at t2, t4, ...
+    Case (ii) (Fig. 6): the front reaches the foot of the pile at t-1, breaks reach the
+    wall at t0, t2-, t2, t4-, ...; the front stops at t1-, t3-, ... and restarts at
+    t1, t3, ... A grid run's front and wall kinks are labelled the same way in
+    case (i). Other events, and other cases, get ``""``.
+    """
+    labels = [e.label for e in events]
+    if case == "i":
+        odd = even = 0
+        for i, e in enumerate(events):
+            if e.kind in _FRONT_BENDS:
+                odd += 1
+                labels[i] = f"t{2 * odd - 1}"
+            elif e.kind in (EventKind.BREAK_REACHES_WALL, EventKind.WALL_KINK):
+                even += 1
+                labels[i] = f"t{2 * even}"
+    elif case == "ii":
+        wall = stops = restarts = 0
+        seen_foot = False
+        for i, e in enumerate(events):
+            if e.kind is EventKind.FRONT_REACHES_PILE_BREAK and not seen_foot:
+                seen_foot = True
+                labels[i] = "t-1"
+            elif e.kind is EventKind.BREAK_REACHES_WALL:
+                # t0, t2-, t2, t4-, t4, ...
+                m, minus = (wall + 1) // 2, wall % 2 == 1
+                labels[i] = f"t{2 * m}" + ("-" if minus else "")
+                wall += 1
+            elif e.kind is EventKind.FRONT_STOPS:
+                stops += 1
+                labels[i] = f"t{2 * stops - 1}-"
+            elif e.kind is EventKind.FRONT_RESTARTS:
+                restarts += 1
+                labels[i] = f"t{2 * restarts - 1}"
+    return labels

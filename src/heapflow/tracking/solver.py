@@ -25,8 +25,15 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..events import Event, EventKind
-from ..params import ConstantInflow, LinearInflow, Problem, TableInflow
+from ..events import Event, EventKind, paper_labels
+from ..params import (
+    ConstantInflow,
+    CriticalPile,
+    EmptyBed,
+    LinearInflow,
+    Problem,
+    TableInflow,
+)
 from ..profiles import PiecewiseLinear
 from .state import Edge, Lin, Node, Region, Segment, Static, rolling_h, rolling_q
 
@@ -861,6 +868,19 @@ def _quadratic_roots(a: float, b: float, c: float) -> list[float]:
     return roots
 
 
+def _paper_case(problem: Problem) -> str | None:
+    """ "i" or "ii" when the problem is one of the paper's cases, else None."""
+    if problem.model.far_wall is not None or not isinstance(
+        problem.inflow, ConstantInflow
+    ):
+        return None
+    if isinstance(problem.initial, EmptyBed):
+        return "i"
+    if isinstance(problem.initial, CriticalPile):
+        return "ii"
+    return None
+
+
 def run_exact(problem: Problem, t_end: float, **options) -> ExactRun:
     """Run the event-driven solver on [0, t_end] and return its state history."""
     return ExactRun(problem, t_end, **options)
@@ -910,6 +930,14 @@ def solve_exact(problem: Problem, t_end: float, t_eval=None, nx: int = 401, **op
         total[i] = rp.integral(x_min, 0.0) + hp.integral(x_min, 0.0)
         wall[i] = hp(0.0)
     poured = problem.initial_mass() + problem.poured(te)
+    events = tuple(e for e in run.events if e.t <= t_end)
+    case = _paper_case(problem)
+    if case is not None:
+        labels = paper_labels(events, case)
+        events = tuple(
+            replace(e, label=lab) if lab else e
+            for e, lab in zip(events, labels, strict=True)
+        )
     # The static pile beyond x_min (none, by construction) would be missed above.
     return Solution(
         t=te,
@@ -917,7 +945,7 @@ def solve_exact(problem: Problem, t_end: float, t_eval=None, nx: int = 401, **op
         r=r,
         h=h,
         front=fronts,
-        events=tuple(e for e in run.events if e.t <= t_end),
+        events=events,
         diagnostics={
             "wall_height": wall,
             "total": total,

@@ -29,8 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from ..config import Config, OutputSpec, SolverSpec, to_toml
-from ..events import Event, EventKind
-from ..paper_numbers import _FRONT_BENDS, paper_labels
+from ..events import _FRONT_BENDS, Event, EventKind, paper_labels
 from ..params import (
     ConstantInflow,
     CriticalPile,

@@ -42,7 +42,6 @@ def test_bad_models_are_clear_errors(kw, match):
         (hf.Model(velocity="linear", g=2.0), "grid-only"),
         (hf.Model(exchange="thin", gamma=2.0), "grid-only"),
         (hf.Model(geometry="axisymmetric", feed_radius=1.0), "grid-only"),
-        (hf.Model(far_wall=2.0), "not supported yet"),
     ],
 )
 def test_exact_method_refuses_model_options(model, match):

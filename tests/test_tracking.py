@@ -327,8 +327,10 @@ def test_unknown_option():
 
 
 def _total(run, t):
+    """Grains in the state: from its first node (the bare bed or a far wall) to 0."""
     r, h = run.state(float(t))
-    lo = min(r.x[0], h.x[0]) - 1.0
+    lo = min(r.x[0], h.x[0])
+    assert abs(r.y[0]) <= 1e-12 and (run.x_wall is not None or abs(h.y[0]) <= 1e-12)
     return r.integral(lo, 0.0) + h.integral(lo, 0.0)
 
 

@@ -25,6 +25,8 @@ class EventKind(enum.Enum):
     FRONT_STOPS = "front stops"
     FRONT_RESTARTS = "front restarts"
     FRONT_REACHES_PILE_BREAK = "front reaches a break of the static pile"
+    FRONT_REACHES_FAR_WALL = "front reaches the far wall of a silo"
+    BREAK_REACHES_FAR_WALL = "downhill break reaches the far wall of a silo"
     ROLLING_OPENS = "rolling region opens in the interior"
     ROLLING_CLOSES = "rolling region closes in the interior"
     INFLOW_BREAK = "a break of the inflow enters"

@@ -477,6 +477,15 @@ class Problem:
             raise ValueError(
                 f"Problem.model = {self.model!r}; a heapflow.Model is required"
             )
+        far = self.model.far_wall
+        if far is not None:
+            x_first = self.initial_profile()[0][0]
+            if x_first < -far * (1 + 1e-12):
+                raise ValueError(
+                    f"Problem.initial starts at x = {x_first!r}, beyond the far wall "
+                    f"at x = {-far!r} (Model.far_wall = {far!r}); the pile must lie "
+                    "in [-far_wall, 0]"
+                )
 
     def initial_profile(self) -> tuple[tuple[float, ...], tuple[float, ...]]:
         """Nodes (x, h) of h(x, 0) [L]; h = 0 beyond the first node."""

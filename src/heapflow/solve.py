@@ -34,12 +34,6 @@ def _check_exact_model(problem: Problem) -> None:
             f"Model({', '.join(grid_only)}) is a grid-only option: the exact solver "
             "handles the paper's piecewise-linear model only; use method='grid'"
         )
-    if model.far_wall is not None:
-        raise ValueError(
-            f"Model(far_wall = {model.far_wall!r}): the far wall is not supported yet "
-            "by method='exact' (the exact solver is being extended); use "
-            "method='grid'"
-        )
 
 
 def solve(

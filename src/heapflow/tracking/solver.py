@@ -78,6 +78,8 @@ class ExactRun:
                 f"with a vertical step at x = {xs[0]!r} (h = {hs[0]!r}); add a node "
                 "with h = 0 downhill of it, or use method='grid'"
             )
+        far = problem.model.far_wall
+        self.x_wall = None if far is None else -float(far)  # the silo's far wall
         self.scale_x = max(1.0, max(abs(x) for x in xs))
         self.snapshots: list[_Snapshot] = []
         self.starts: list[float] = []
@@ -287,6 +289,8 @@ class ExactRun:
                     best = min(best, t + max(pos[i + 1] - pos[i], 0.0) / ds)
             lo = reg.lower
             xe = pos[0]
+            if self.x_wall is not None and lo.speed < 0.0:
+                best = min(best, t + (self.x_wall - xe) / lo.speed)
             if lo.speed < 0.0:
                 # The tail of the region below retreats faster than v, so every
                 # static node from its current position up is one this edge can reach
@@ -309,14 +313,17 @@ class ExactRun:
                     best = min(best, t + max(self._r_at(seg, up.x(t), t), 0.0) / -dj)
             # r at interior nodes is linear in t: where it reaches zero the region
             # splits in two.
-            r_nodes = [
-                self._r_at(reg.segments[i], n.x(t), t) for i, n in enumerate(reg.nodes)
+            # Both sides of a node: a q node can carry a jump of r (in a silo, the
+            # step reflected at the pouring wall comes back down as one).
+            sides = [
+                (reg.segments[i + side], n)
+                for i, n in enumerate(reg.nodes)
+                for side in (0, 1)
             ]
-            r_floor = 1e-12 * max([abs(r) for r in r_nodes] + [1e-300])
-            for i, n in enumerate(reg.nodes):
-                seg = reg.segments[i]
+            r_sides = [self._r_at(seg, n.x(t), t) for seg, n in sides]
+            r_floor = 1e-12 * max([abs(r) for r in r_sides] + [1e-300])
+            for (seg, n), r in zip(sides, r_sides, strict=True):
                 x = n.x(t)
-                r = r_nodes[i]
                 dr = self._dr_along(seg, n.speed)
                 # r already at round-off zero is not a new event (a flat stretch, or
                 # a split handled at this very instant).
@@ -372,6 +379,8 @@ class ExactRun:
         for reg in regions:
             xl = reg.lower.x(t)
             hl = static.value(xl)
+            if reg.lower.mode == "far wall":
+                hl = reg.segments[0].h.at(xl, t)  # the bed beyond does not count
             pts = sorted(
                 [(x, h) for x, h in zip(static.x, static.h, strict=True) if x != xl]
                 + [(xl, hl)]
@@ -420,6 +429,8 @@ class ExactRun:
         work = []
         for reg, xs in zip(regions, snap, strict=True):
             xl = reg.lower.x(t) if xs is None else xs
+            if self.x_wall is not None and xl <= self.x_wall + tol:
+                xl = self.x_wall
             lo = Edge(xl, t, reg.lower.speed, reg.lower.mode, static.value(xl))
             up = reg.upper
             if up is not None:
@@ -499,11 +510,16 @@ class ExactRun:
                     )
         # 8. The foot: did it stop or restart?
         speed_after = self._foot_speed(static, regs, t)
-        if old_mode == "jump" and regs and regs[0].lower.mode != "jump":
+        at_far_wall = bool(regs) and regs[0].lower.mode == "far wall"
+        if at_far_wall:
+            pass  # reaching the far wall is its own event (_rebuild_far_wall)
+        elif old_mode == "jump" and regs and regs[0].lower.mode != "jump":
             events.append(
                 Event(t=t, x=regs[0].lower.x(t), kind=EventKind.JUMP_VANISHES)
             )
-        if speed_before < 0.0 and speed_after >= 0.0:
+        if at_far_wall:
+            pass
+        elif speed_before < 0.0 and speed_after >= 0.0:
             events.append(Event(t=t, x=foot_before, kind=EventKind.FRONT_STOPS))
             self._stopped_once = True
         elif speed_before >= 0.0 and speed_after < 0.0 and t > 0.0:
@@ -543,6 +559,18 @@ class ExactRun:
                     if up is not None:
                         return False  # lower and upper edge met: the region is gone
                     break  # the only segment at the wall; the edge handles it
+                if i in (0, len(segs) - 1):
+                    # An edge that meets the h step a silo's far wall sent uphill
+                    # would freeze it into a vertical step of the static pile.
+                    j = 0 if i == 0 else len(nodes) - 1
+                    xn = pos[j + 1]
+                    dh = segs[j + 1].h.at(xn, t) - segs[j].h.at(xn, t)
+                    if abs(dh) > 1e-9 * (1.0 + abs(segs[j].h.at(xn, t))):
+                        raise ValueError(
+                            f"method='exact': at t = {t!r}, x = {xn!r} an edge of the "
+                            "rolling layer meets the step of h sent uphill from the "
+                            "far wall, " + _UNSUPPORTED
+                        )
                 if i == 0:
                     node = nodes.pop(0)
                     segs.pop(0)
@@ -551,7 +579,9 @@ class ExactRun:
                             Region(x[0], tuple(x[1]), tuple(x[2]), x[3]) for x in work
                         ]
                         kind = (
-                            EventKind.BREAK_REACHES_FRONT
+                            EventKind.BREAK_REACHES_FAR_WALL
+                            if lo.mode == "far wall"
+                            else EventKind.BREAK_REACHES_FRONT
                             if self._edge_is_foot(static, regions, t) and w is work[0]
                             else EventKind.BREAK_REACHES_EDGE
                         )
@@ -619,16 +649,22 @@ class ExactRun:
             x = bounds[i + 1]
             mid_l = 0.5 * (bounds[i] + x)
             mid_r = 0.5 * (bounds[j + 1] + bounds[j + 2])
+            r_l = self._r_at(segs[i], x, t)
+            r_r = self._r_at(segs[j + 1], x, t)
             if (
-                abs(self._r_at(segs[i], x, t)) <= 1e-10 * scale
+                min(r_l, r_r) <= 1e-10 * scale
                 and self._r_at(segs[i], mid_l, t) > 1e-8 * scale
                 and self._r_at(segs[j + 1], mid_r, t) > 1e-8 * scale
             ):
+                # Where r jumps at the node, the side that is not dry keeps its
+                # jump: a tail or a front that moves with it at v.
                 self.events.append(Event(t=t, x=x, kind=EventKind.ROLLING_CLOSES))
-                tail = Edge(x, t, 0.0, "tail", segs[i].h.at(x, t))
+                tail_mode = "tail jump" if r_l > 1e-10 * scale else "tail"
+                tail = Edge(x, t, 0.0, tail_mode, segs[i].h.at(x, t))
                 left = [lo, segs[: i + 1], nodes[:i], tail]
+                front_mode = "jump" if r_r > 1e-10 * scale else "advancing"
                 right = [
-                    Edge(x, t, 0.0, "advancing", segs[j + 1].h.at(x, t)),
+                    Edge(x, t, 0.0, front_mode, segs[j + 1].h.at(x, t)),
                     segs[j + 1 :],
                     nodes[j + 1 :],
                     up,
@@ -672,16 +708,29 @@ class ExactRun:
         return Edge(xu, t, s, "tail", seg.h.at(xu, t), freeze)
 
     def _rebuild_lower(self, w, t, static, below, tol) -> None:
+        xe = w[0].x(t)
+        pinned = self.x_wall is not None and xe == self.x_wall
+        if pinned and self._rebuild_far_wall(w, t, tol):
+            return
+        if not pinned and self._rebuild_moving(w, t, static, below, tol):
+            return
+        self._climb(w, t)
+
+    def _rebuild_moving(self, w, t, static, below, tol) -> bool:
+        """A jump or advancing lower edge, if the front conditions allow one."""
         lo, segs = w[0], w[1]
         xe = lo.x(t)
         first = segs[0]
         hv = self._static_value(static, below, xe, t)
         hs = self._static_slope_left(static, below, xe, t)
         jump = self._r_at(first, xe, t)
-        if lo.mode == "jump" and jump > 1e-12 * max(1.0, abs(first.q.at(xe, t))):
+        # A jump of r at the edge (the front's own, or one a q node brought down to
+        # it) travels with the grains at v.
+        q_scale = max(1.0, abs(first.q.at(xe, t)))
+        if jump > (1e-12 if lo.mode == "jump" else 1e-9) * q_scale:
             w[0] = Edge(xe, t, -self.v, "jump", hv)
             self._prepend(w, t, self._born_h(hv, hs, xe, t, self.v), tol)
-            return
+            return True
         if hs > self.th * (1 + 1e-12):
             # Ahead the pile is steeper than critical: no jumpless front can enter it
             # ((v - c) r_x = v_u (theta_f - h_x) < 0 would need r_x < 0). The grains go
@@ -689,13 +738,18 @@ class ExactRun:
             # the rate v_u (h_x - theta_f) of the erosion it feeds.
             w[0] = Edge(xe, t, -self.v, "jump", hv)
             self._prepend(w, t, self._born_h(hv, hs, xe, t, self.v), tol)
-            return
+            return True
         c = self._advancing_speed(first.q.sx, hs)
         if c is not None:
             w[0] = Edge(xe, t, -c, "advancing", hv)
             self._prepend(w, t, self._born_h(hv, hs, xe, t, c), tol)
-            return
-        # No front can advance: the edge climbs, freezing what it leaves (or stays).
+            return True
+        return False
+
+    def _climb(self, w, t) -> None:
+        """No front can advance: the edge climbs, freezing what it leaves (or stays)."""
+        first = w[1][0]
+        xe = w[0].x(t)
         r_x = first.q.sx - self.k * first.h.sx
         if r_x <= 1e-14 * (1.0 + abs(first.q.sx)):
             raise ValueError(
@@ -717,6 +771,36 @@ class ExactRun:
         # of case (ii)).
         frozen = first.h.sx + self.vu * (self.th - first.h.sx) / speed
         w[0] = Edge(xe, t, speed, "receding", h_here, frozen)
+
+    def _rebuild_far_wall(self, w, t, tol) -> bool:
+        """The lower edge at the silo's far wall x = -L: no grains pass, r = 0.
+
+        q arrives from uphill, so r(-L, t) = 0 fixes h there: h(-L, t) = q(-L, t)/k,
+        hence h_t = q_t / k at the wall and, from h_t = v_u (theta_f - h_x),
+        h_x = theta_f - q_t / (k v_u). A jump J of r arriving at the wall becomes a
+        step J / k of h that climbs at v_u (``docs/beyond.md``, the silo).
+        """
+        xw = self.x_wall
+        first = w[1][0]
+        q = first.q
+        hx = self.th - q.st / (self.k * self.vu)
+        h_new = rolling_h(q.at(xw, t) / self.k, hx, xw, t, self.vu, self.th)
+        r_x = q.sx - self.k * hx
+        if w[0].speed < 0.0:
+            self.events.append(Event(t=t, x=xw, kind=EventKind.FRONT_REACHES_FAR_WALL))
+        if r_x < -1e-12 * (1.0 + abs(q.sx)):
+            # With that h, r would fall below zero uphill of the wall: the layer
+            # does not reach it. With r = 0 arriving, the edge simply climbs back
+            # (its speed -v + v_u (theta_f - h_x)/r_x is then >= 0); a jump cannot.
+            if self._r_at(first, xw, t) > 1e-12 * (1.0 + abs(q.at(xw, t))):
+                raise ValueError(
+                    f"method='exact': at t = {t!r} a jump of r reaches the far wall "
+                    f"x = {xw!r} where the layer would run dry, " + _UNSUPPORTED
+                )
+            return False
+        w[0] = Edge(xw, t, 0.0, "far wall", h_new.at(xw, t))
+        self._prepend(w, t, h_new, tol)
+        return True
 
     def _prepend(self, w, t, h_new: Lin, tol) -> None:
         xe = w[0].x(t)
@@ -791,57 +875,66 @@ class ExactRun:
         return self._foot(t, s.static, s.regions)
 
     def state(self, t: float) -> tuple[PiecewiseLinear, PiecewiseLinear]:
-        """The exact (r, h) at time t as piecewise-linear profiles."""
+        """The exact (r, h) at time t as piecewise-linear profiles.
+
+        r jumps at a jump front, behind an eroding tail and where a q node carries a
+        jump; h is continuous except for the step a silo's far wall sends uphill.
+        """
         s = self._snapshot_at(t)
         st, regions = s.static, s.regions
-        pts = []  # (x, r left limit, r right limit, h); h is continuous
+        pts = []  # (x, r left, r right, h left, h right)
         left = -np.inf
         for reg in regions:
             xl = reg.lower.x(t)
             pts += [
-                (x, 0.0, 0.0, h)
+                (x, 0.0, 0.0, h, h)
                 for x, h in self._static_points(st, regions, left, xl, t)
                 if x < xl
             ]
             xu = 0.0 if reg.upper is None else reg.upper.x(t)
             bounds = [xl] + [min(max(n.x(t), xl), xu) for n in reg.nodes] + [xu]
             r_left = 0.0
+            h_left = None
             for i, seg in enumerate(reg.segments):
                 a, b = bounds[i], max(bounds[i + 1], bounds[i])
                 ra = max(self._r_at(seg, a, t), 0.0)
-                h_a = (
-                    self._static_value(st, regions, a, t) if i == 0 else seg.h.at(a, t)
-                )
-                pts.append((a, r_left, ra, h_a))
+                h_a = seg.h.at(a, t)
+                if i == 0 and reg.lower.mode != "far wall":
+                    h_a = self._static_value(st, regions, a, t)
+                pts.append((a, r_left, ra, h_a if h_left is None else h_left, h_a))
                 r_left = max(self._r_at(seg, b, t), 0.0)
+                h_left = seg.h.at(b, t)
             end_r = r_left if reg.upper is None else 0.0
-            pts.append((xu, r_left, end_r, reg.segments[-1].h.at(xu, t)))
+            pts.append((xu, r_left, end_r, h_left, h_left))
             left = xu
         if left < 0.0:
             pts += [
-                (x, 0.0, 0.0, h)
+                (x, 0.0, 0.0, h, h)
                 for x, h in self._static_points(st, regions, left, 0.0, t)
                 if x > left
             ]
         if not pts:
-            pts = [(0.0, 0.0, 0.0, st.value(0.0))]
+            h0 = st.value(0.0)
+            pts = [(0.0, 0.0, 0.0, h0, h0)]
         merged = [list(pts[0])]
         for p in pts[1:]:
             if p[0] == merged[-1][0]:
                 merged[-1][2] = p[2]
+                merged[-1][4] = p[4]
             else:
                 merged.append(list(p))
         xs, rs, hs = [], [], []
-        scale = max(1e-300, max(abs(p[2]) for p in merged))
-        for x, rl, rr, h in merged:
-            if abs(rl - rr) > 1e-12 * scale:
+        scale_r = max(1e-300, max(abs(p[2]) for p in merged))
+        scale_h = max(1e-300, max(abs(p[4]) for p in merged))
+        for x, rl, rr, hl, hr in merged:
+            if abs(rl - rr) > 1e-12 * scale_r or abs(hl - hr) > 1e-12 * scale_h:
                 xs += [x, x]
                 rs += [rl, rr]
-                hs += [h, h]
+                hs += [hl, hr]
             else:
                 xs.append(x)
                 rs.append(rr)
-                hs.append(h)
+                hs.append(hr)
         return PiecewiseLinear(xs, rs), PiecewiseLinear(xs, hs)
 
 
@@ -918,6 +1011,8 @@ def solve_exact(problem: Problem, t_end: float, t_eval=None, nx: int = 401, **op
     fronts = np.array([run.front(t) for t in te])
     x_min = min(float(np.min(fronts)), min(problem.initial_profile()[0]))
     x_min = x_min * 1.05 if x_min < 0 else -1.0
+    if run.x_wall is not None:
+        x_min = max(x_min, run.x_wall)  # nothing lies beyond a silo's far wall
     x = np.linspace(x_min, 0.0, nx)
     r = np.empty((te.size, nx))
     h = np.empty((te.size, nx))

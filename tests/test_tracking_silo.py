@@ -114,7 +114,7 @@ def test_random_silos():
             r, _ = run.state(float(t))
             assert np.all(r.y >= 0.0) and r.x[0] >= -big_l * (1 + 1e-12)
     print(f"{ran} of 150 ran; refused: {sorted(set(e[:60] for e in refused))}")
-    assert ran >= 130, refused
+    assert ran >= 142, refused  # measured 146
 
 
 def test_pile_beyond_the_far_wall_is_refused():
@@ -123,3 +123,45 @@ def test_pile_beyond_the_far_wall_is_refused():
             initial=hf.TablePile(x=(-3.0, 0.0), h=(0.0, 1.0)),
             model=hf.Model(far_wall=2.0),
         )
+
+
+def test_a_cliff_climbs_from_the_far_wall():
+    """A jump reaches a far wall that the layer cannot fill (q_x < k theta_f there):
+    the step climbs at v_u with static grains below it, h jumping by r/k at its foot,
+    reaches the pouring wall, and the layer restarts there."""
+    material = hf.Material(v_u=1 / 0.3)
+    k = material.v_u / (material.v + material.v_u)
+    prob = hf.Problem(
+        material=material,
+        inflow=hf.ConstantInflow(r0=0.18),
+        initial=hf.TablePile(x=(-1.0, -0.7, 0.0), h=(0.0, 0.165, 0.6)),
+        model=hf.Model(far_wall=1.0),
+    )
+    t_end = 3.0
+    run = run_exact(prob, t_end)
+    kinds = [e.kind for e in run.events]
+    assert EventKind.FRONT_REACHES_FAR_WALL in kinds
+    assert EventKind.ROLLING_OPENS in kinds  # the restart after the cliff
+    t = 1.1  # the front arrived at t = 1.0
+    x_c = -1.0 + material.v_u * (t - 1.0)
+    r, h = run.state(t)
+    eps = 1e-9
+    assert abs(r(x_c - eps)) <= 1e-12 and r(x_c + eps) > 0.0
+    step = h(x_c - eps) - h(x_c + eps)
+    assert step == pytest.approx(r(x_c + eps) / k, rel=1e-6)
+    for tt in np.linspace(0.0, t_end, 61):
+        assert _total(run, tt) == pytest.approx(
+            prob.initial_mass() + float(prob.poured(tt)), rel=1e-12
+        )
+    assert_pde_holds(Dense(run), material, t_end, n=300, seed=9, delta=1e-7)
+    # The grid converges to it (measured L1(h) 1.3e-3, 7.0e-4, 4.0e-4).
+    _, h_exact = run.state(t_end)
+    errs = []
+    dxs = (0.01, 0.005, 0.0025)
+    for dx in dxs:
+        sol = hf.solve(prob, t_end, t_eval=[t_end], dx=dx)
+        edges = np.concatenate((sol.x - 0.5 * dx, [0.0]))
+        cum = np.array([h_exact.integral(max(edges[0], -1.0), e) for e in edges])
+        errs.append(float(np.abs(sol.h[-1] - np.diff(cum) / dx).sum() * dx))
+    order = np.polyfit(np.log2(dxs), np.log2(errs), 1)[0]
+    assert order >= 0.7, errs

@@ -242,7 +242,10 @@ class ExactRun:
             h = self._born_h(hv, hs, 0.0, t, c)
             edge = Edge(0.0, t, -c, "advancing", hv)
         if t > 0.0:
-            self.events.append(Event(t=t, x=0.0, kind=EventKind.INFLOW_BREAK))
+            # Pouring starts again, or a layer restarts over what a cliff left.
+            restart = self._inflow_piece(t * (1 - 1e-12))[0] > self.r_tiny
+            kind = EventKind.ROLLING_OPENS if restart else EventKind.INFLOW_BREAK
+            self.events.append(Event(t=t, x=0.0, kind=kind))
         seg = Segment(h, self._wall_q(h, t))
         return [*regions, Region(edge, (seg,), ())]
 
@@ -300,11 +303,11 @@ class ExactRun:
                 ahead = [x for x in static.x if floor <= x < xe - tol_x]
                 if ahead:
                     best = min(best, t + (ahead[-1] - xe) / lo.speed)
-            if lo.mode == "jump":
+            if lo.mode in ("jump", "cliff"):
                 seg = reg.segments[0]
                 dj = self._dr_along(seg, lo.speed)
                 if dj < 0.0:
-                    best = min(best, t + self._r_at(seg, xe, t) / -dj)
+                    best = min(best, t + max(self._r_at(seg, xe, t), 0.0) / -dj)
             up = reg.upper
             if up is not None and up.mode == "tail jump":
                 seg = reg.segments[-1]
@@ -377,7 +380,7 @@ class ExactRun:
         # Pin the pile ahead of each lower edge first: the stale node that anchors
         # the piece ahead may lie where a tail has frozen new grains since.
         for reg in regions:
-            xl = reg.lower.x(t)
+            xl = min(reg.lower.x(t), 0.0)  # a cliff may reach the wall in round-off
             hl = static.value(xl)
             if reg.lower.mode == "far wall":
                 hl = reg.segments[0].h.at(xl, t)  # the bed beyond does not count
@@ -390,9 +393,13 @@ class ExactRun:
             for e in (reg.lower, reg.upper):
                 piece = e.frozen(t) if e is not None else None
                 if piece is not None and piece[2] > piece[0]:
-                    static = static.with_piece(*piece)
+                    xa, ha, xb, hb = piece
+                    if xb > 0.0:
+                        hb = ha + (hb - ha) * (0.0 - xa) / (xb - xa)
+                        xb = 0.0
+                    static = static.with_piece(xa, ha, xb, hb)
         for reg in regions:
-            xl = reg.lower.x(t)
+            xl = min(reg.lower.x(t), 0.0)
             xu = 0.0 if reg.upper is None else reg.upper.x(t)
             ends = [(xl, static.value(xl))]
             if reg.upper is not None:  # under a region at the wall nothing is static
@@ -428,7 +435,7 @@ class ExactRun:
         static = self._settle_static(static, regions, t)
         work = []
         for reg, xs in zip(regions, snap, strict=True):
-            xl = reg.lower.x(t) if xs is None else xs
+            xl = min(reg.lower.x(t), 0.0) if xs is None else xs
             if self.x_wall is not None and xl <= self.x_wall + tol:
                 xl = self.x_wall
             lo = Edge(xl, t, reg.lower.speed, reg.lower.mode, static.value(xl))
@@ -510,7 +517,7 @@ class ExactRun:
                     )
         # 8. The foot: did it stop or restart?
         speed_after = self._foot_speed(static, regs, t)
-        at_far_wall = bool(regs) and regs[0].lower.mode == "far wall"
+        at_far_wall = bool(regs) and regs[0].lower.mode in ("far wall", "cliff")
         if at_far_wall:
             pass  # reaching the far wall is its own event (_rebuild_far_wall)
         elif old_mode == "jump" and regs and regs[0].lower.mode != "jump":
@@ -556,6 +563,15 @@ class ExactRun:
                 if gap > tol or spd[i] <= spd[i + 1] - vs:
                     continue
                 if len(segs) == 1:
+                    if lo.mode == "cliff":
+                        if up is not None and self._r_at(segs[0], pos[0], t) > 1e-9 * (
+                            1.0 + abs(segs[0].q.at(pos[0], t))
+                        ):
+                            raise ValueError(
+                                f"method='exact': at t = {t!r} a tail meets the cliff "
+                                "a far wall sent uphill, " + _UNSUPPORTED
+                            )
+                        return False  # the cliff reached the wall or met the tail
                     if up is not None:
                         return False  # lower and upper edge met: the region is gone
                     break  # the only segment at the wall; the edge handles it
@@ -616,6 +632,8 @@ class ExactRun:
         """Write the static h of a region that stops rolling into the static pile."""
         lo, segs, nodes, up = w
         xs = [lo.x(t)] + [n.x(t) for n in nodes] + [0.0 if up is None else up.x(t)]
+        if lo.mode == "cliff" and xs[-1] - xs[0] <= 1e-12 * self.scale_x:
+            return static  # a cliff at the wall: its own frozen piece is the pile
         for i, seg in enumerate(segs):
             a, b = xs[i], max(xs[i + 1], xs[i])
             if b > a:
@@ -709,6 +727,8 @@ class ExactRun:
 
     def _rebuild_lower(self, w, t, static, below, tol) -> None:
         xe = w[0].x(t)
+        if w[0].mode == "cliff" and self._rebuild_cliff(w, t):
+            return
         pinned = self.x_wall is not None and xe == self.x_wall
         if pinned and self._rebuild_far_wall(w, t, tol):
             return
@@ -772,6 +792,24 @@ class ExactRun:
         frozen = first.h.sx + self.vu * (self.th - first.h.sx) / speed
         w[0] = Edge(xe, t, speed, "receding", h_here, frozen)
 
+    def _rebuild_cliff(self, w, t) -> bool:
+        """A step of h climbing at v_u with static grains below it (a cliff facing
+        the flow); False once the jump of r at its foot is gone.
+
+        It starts where a jump of r reaches a far wall that the layer cannot fill
+        (``_rebuild_far_wall``). h jumps there by r/k and q is continuous, which is
+        the mass balance of a jump moving at v_u; the grains it leaves have the height
+        q(x_c(t), t)/k, so it freezes the slope (q_x + q_t / v_u) / k.
+        """
+        first = w[1][0]
+        xc = w[0].x(t)
+        q = first.q
+        if self._r_at(first, xc, t) <= 1e-12 * (1.0 + abs(q.at(xc, t))):
+            return False
+        freeze = (q.sx + q.st / self.vu) / self.k
+        w[0] = Edge(xc, t, self.vu, "cliff", q.at(xc, t) / self.k, freeze)
+        return True
+
     def _rebuild_far_wall(self, w, t, tol) -> bool:
         """The lower edge at the silo's far wall x = -L: no grains pass, r = 0.
 
@@ -793,10 +831,8 @@ class ExactRun:
             # does not reach it. With r = 0 arriving, the edge simply climbs back
             # (its speed -v + v_u (theta_f - h_x)/r_x is then >= 0); a jump cannot.
             if self._r_at(first, xw, t) > 1e-12 * (1.0 + abs(q.at(xw, t))):
-                raise ValueError(
-                    f"method='exact': at t = {t!r} a jump of r reaches the far wall "
-                    f"x = {xw!r} where the layer would run dry, " + _UNSUPPORTED
-                )
+                w[0] = Edge(xw, t, self.vu, "cliff", q.at(xw, t) / self.k)
+                return self._rebuild_cliff(w, t)
             return False
         w[0] = Edge(xw, t, 0.0, "far wall", h_new.at(xw, t))
         self._prepend(w, t, h_new, tol)
@@ -819,22 +855,24 @@ class ExactRun:
                 piece = e.frozen(t) if e is not None else None
                 if piece is not None:
                     pieces.append(piece)
+        # (x, rank, h): where two sources give a point, a piece being frozen right
+        # now wins over a stale node of the pile (the bed at a silo's far wall).
         pts = []
         for x, h in zip(static.x, static.h, strict=True):
             if a < x < b and not any(p[0] < x < p[2] for p in pieces):
-                pts.append((x, h))
+                pts.append((x, 2, h))
         for p in pieces:
             for x, h in ((p[0], p[1]), (p[2], p[3])):
                 if a <= x <= b:
-                    pts.append((x, h))
+                    pts.append((x, 0, h))
         for x in (a, b):
             if np.isfinite(x):
-                pts.append((x, self._static_value(static, regions, x, t)))
+                pts.append((x, 1, self._static_value(static, regions, x, t)))
         pts.sort()
         out = []
-        for p in pts:
-            if not out or p[0] > out[-1][0]:
-                out.append(p)
+        for x, _, h in pts:
+            if not out or x > out[-1][0]:
+                out.append((x, h))
         return out
 
     def _static_foot(self, static, regions, t, below: float) -> float | None:
@@ -899,7 +937,9 @@ class ExactRun:
                 a, b = bounds[i], max(bounds[i + 1], bounds[i])
                 ra = max(self._r_at(seg, a, t), 0.0)
                 h_a = seg.h.at(a, t)
-                if i == 0 and reg.lower.mode != "far wall":
+                if i == 0 and reg.lower.mode == "cliff":
+                    h_left = self._static_value(st, regions, a, t)
+                elif i == 0 and reg.lower.mode != "far wall":
                     h_a = self._static_value(st, regions, a, t)
                 pts.append((a, r_left, ra, h_a if h_left is None else h_left, h_a))
                 r_left = max(self._r_at(seg, b, t), 0.0)

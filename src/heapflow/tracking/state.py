@@ -94,7 +94,9 @@ class Edge:
 
     A lower edge has the static pile downhill of it; mode "jump" (r jumps from 0;
     moves at -v), "advancing" (r = 0, moves downhill), "receding" (r = 0, climbs,
-    freezing grains behind it) or "still". An upper edge has the static pile uphill of
+    freezing grains behind it) or "still"; in a silo also "far wall" (pinned at
+    x = -L with r = 0, h = q/k) and "cliff" (climbs at v_u with h stepping down by
+    r/k at its foot). An upper edge has the static pile uphill of
     it: the upper end of a rolling layer that no longer reaches the wall, retreating
     downhill and freezing grains behind it, with r = 0 there (mode "tail", faster than
     v where the layer deposits) or, where the layer erodes, moving at v with r jumping

@@ -477,7 +477,11 @@ class ExactRun:
                 static = self._freeze_region(static, w, t)
                 events.append(Event(t=t, x=w[0].x(t), kind=EventKind.ROLLING_CLOSES))
                 continue
-            split.extend(self._split(w, t, tol))
+            parts, dried = self._dry_segments(w, t)
+            for piece in dried:
+                static = static.with_piece(*piece)
+            for part in parts:
+                split.extend(self._split(part, t, tol))
         work = split
         # 6. The edges: each tail first (the lower edge above it may start on it).
         regs: list[Region] = []
@@ -563,7 +567,7 @@ class ExactRun:
                 if gap > tol or spd[i] <= spd[i + 1] - vs:
                     continue
                 if len(segs) == 1:
-                    if lo.mode == "cliff":
+                    if lo.speed > 0.0:  # a climbing edge (a cliff) reached the top
                         if up is not None and self._r_at(segs[0], pos[0], t) > 1e-9 * (
                             1.0 + abs(segs[0].q.at(pos[0], t))
                         ):
@@ -639,6 +643,44 @@ class ExactRun:
             if b > a:
                 static = static.with_piece(a, seg.h.at(a, t), b, seg.h.at(b, t))
         return static
+
+    def _dry_segments(self, w, t):
+        """Cut out segments where r has just reached zero all along at once.
+
+        With r_x = 0 in a segment (q_x = k h_x) and grains depositing there, the
+        whole segment runs dry at the same instant: it freezes, the part below gets a
+        tail at its lower end and the part above a lower edge at its upper end.
+        Returns the remaining parts and the frozen pieces (x_a, h_a, x_b, h_b).
+        """
+        lo, segs, nodes, up = w
+        if len(segs) < 2:
+            return [w], []
+        bounds = [lo.x(t)] + [n.x(t) for n in nodes] + [0.0 if up is None else up.x(t)]
+        scale = max(abs(sg.q.at(bounds[i], t)) for i, sg in enumerate(segs)) + 1e-300
+        last = len(segs) - 1 if up is not None else len(segs) - 2
+        for i in range(last + 1):
+            seg, a, b = segs[i], bounds[i], bounds[i + 1]
+            dry = all(
+                abs(self._r_at(seg, x, t)) <= 1e-10 * scale
+                for x in (a, 0.5 * (a + b), b)
+            )
+            if not dry or b <= a or seg.q.st - self.k * seg.h.st >= 0.0:
+                continue
+            self.events.append(Event(t=t, x=a, kind=EventKind.ROLLING_CLOSES))
+            piece = (a, seg.h.at(a, t), b, seg.h.at(b, t))
+            parts = []
+            if i > 0:
+                parts.append(
+                    [lo, segs[:i], nodes[: i - 1], Edge(a, t, 0.0, "tail", 0.0)]
+                )
+            if i < len(segs) - 1:
+                edge = Edge(b, t, 0.0, "advancing", seg.h.at(b, t))
+                rest, more = self._dry_segments(
+                    [edge, segs[i + 1 :], nodes[i + 1 :], up], t
+                )
+                return parts + rest, [piece, *more]
+            return parts, [piece]
+        return [w], []
 
     def _split(self, w, t, tol):
         """Split a region where r has just reached zero at an interior node.

@@ -447,7 +447,7 @@ def _harsh_problem(rng):
 def test_a_harsh_random_family_runs_through():
     """300 random piles (1-6 pieces up to 2.4 theta_f) under random table inflows
     with pauses: grains conserved, r >= 0, and at most 2% refused, each refusal one
-    of the named unsupported cases. Measured: 298 of 300 for each of two seeds."""
+    of the named unsupported cases. Measured: 299 of 300 for each of two seeds."""
     rng = np.random.default_rng(1)
     refused = []
     for _ in range(300):

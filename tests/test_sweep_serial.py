@@ -49,14 +49,15 @@ def test_metrics_equal_direct_diagnostics_and_closed_form(tmp_path):
 
 
 def test_failing_run_is_recorded_and_the_sweep_goes_on(tmp_path):
-    base = dict(BASE, inflow={"kind": "table", "t": [0.0, 1.0, 2.0], "r0": [0.1] * 3})
+    # A pile that starts with a vertical step is one the exact solver refuses.
+    base = dict(BASE, initial={"kind": "table", "x": [-1.0, 0.0], "h": [0.0, 0.3]})
     vary = {
-        "inflow.r0": [[0.1, 0.1, 0.1], [0.1, 0.1, 0.0], [0.2, 0.2, 0.2]],
+        "initial.h": [[0.0, 0.3], [0.3, 0.3], [0.0, 0.5]],
         "material.theta_f": [0.4, 0.5],
     }
     res = sweep(base, vary, ["layer_period", "front"], out=tmp_path / "o", workers=1)
     t = res.table
-    stopped = t["inflow.r0"].map(lambda r: r[-1] == 0.0)
+    stopped = t["initial.h"].map(lambda h: h[0] > 0.0)
     assert (t.loc[stopped, "status"] == "failed").all() and stopped.sum() == 2
     assert (t.loc[~stopped, "status"] == "ok").all()
     assert t.loc[stopped, "error"].str.contains("ValueError: method='exact'").all()

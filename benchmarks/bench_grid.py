@@ -44,12 +44,34 @@ def _best(fn, repeat):
     return best
 
 
+@njit(cache=True)
+def _update2(a, b, s):
+    for i in range(a.shape[0]):
+        x = a[i]
+        y = b[i]
+        a[i] = x + s * y
+        b[i] = y - s * x
+
+
 def bandwidth(n: int) -> float:
     """STREAM triad a = b + s c in bytes/s (24 bytes per element, no write-allocate)."""
     a, b, c = np.zeros(n), np.ones(n), np.ones(n)
     _triad(a, b, c, 3.0)
     dt = _best(lambda: _triad(a, b, c, 3.0), 5)
     return 24.0 * n / dt
+
+
+def bandwidth_in_place(n: int) -> float:
+    """Two arrays read and written in place (32 bytes per element), in bytes/s.
+
+    The access pattern of ``char_advance``, with trivial arithmetic. The triad's
+    store to a third array also costs a write-allocate read that its 24 B do not
+    count; an in-place update writes lines it has just read, so it goes faster.
+    """
+    a, b = np.ones(n), np.ones(n)
+    _update2(a, b, 1e-9)
+    dt = _best(lambda: _update2(a, b, 1e-9), 5)
+    return 32.0 * n / dt
 
 
 def _state(n, rng):
@@ -65,7 +87,8 @@ def throughput(n: int, steps: int, order: int, backend, rng) -> float:
     """Cell updates per second of ``advance`` (one step = one update of each cell).
 
     ``order`` 0 is the characteristic scheme (``char_advance``, with the paper's
-    v_u / v and the driver's number of h sub-steps).
+    v_u / v and the driver's number of h sub-steps): a cell update is one cell
+    advanced by one full step dt = dx / v, its k h sub-steps included.
     """
     r, h = _state(n, rng)
     work = [np.empty(n) for _ in range(4)]
@@ -95,18 +118,19 @@ def kernel_table(quick: bool) -> str:
     big = 10**6 if quick else 10**7
     bw_small = bandwidth(10**4)
     bw_big = bandwidth(big)
+    bw_ip = bandwidth_in_place(big)
+    k = char_substeps(NU_U)
     for n, bw in ((10**4, bw_small), (big, bw_big)):
         steps_nb = max(2, int(2e8 // n)) if not quick else max(2, int(2e7 // n))
         steps_np = max(1, int(2e6 // n)) if n < 10**6 else 1
-        k = char_substeps(NU_U)
         for order, name in ((0, "characteristic"), (1, "upwind"), (2, "muscl")):
             nb = throughput(n, steps_nb, order, K, rng)
             npy = throughput(n, steps_np, order, R, rng)
             # Per cell update: an upwind stage reads r, h and writes the other pair
             # (32 B, ping-pong); muscl runs two stages (64 B) and the average (48 B);
-            # the characteristic step writes r, h (32 B) and then, per h sub-step,
-            # copies h (16 B) and reads it back with r, h (32 B).
-            bytes_per = {0: 32.0 + 48.0 * k, 1: 32.0, 2: 112.0}[order]
+            # the characteristic step reads r, h and writes them back in place
+            # (32 B): its k h sub-steps run in block buffers that stay in L1.
+            bytes_per = {0: 32.0, 1: 32.0, 2: 112.0}[order]
             bound = bw / bytes_per
             rows.append(
                 f"| {n:.0e} | {name} | {nb:.2e} | {npy:.2e} | {nb / npy:.0f} | "
@@ -115,7 +139,11 @@ def kernel_table(quick: bool) -> str:
     head = (
         f"STREAM-like triad bandwidth (numba loop, same run): "
         f"{bw_small / 1e9:.1f} GB/s at 1e4 elements (cache), "
-        f"{bw_big / 1e9:.1f} GB/s at {big:.0e} (memory).\n\n"
+        f"{bw_big / 1e9:.1f} GB/s at {big:.0e} (memory). Bytes per cell update: "
+        f"characteristic 32 (r, h read and written in place, k = {k} sub-steps in "
+        f"L1), upwind 32, muscl 112. For reference, two arrays updated in place "
+        f"(the characteristic's access pattern, 32 B): {bw_ip / 1e9:.1f} GB/s at "
+        f"{big:.0e}, i.e. {bw_ip / 32.0:.2e} cell updates/s.\n\n"
     )
     return head + "\n".join(rows)
 

@@ -58,7 +58,9 @@ def test_advance_matches_twin(order):
         np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-14)
 
 
-@pytest.mark.parametrize("n", [1, 2, 3, 7, 200])
+# 1300 cells: several blocks of the fused sweep (K.CHAR_BLOCK cells each), so the
+# halos carried from block to block are exercised too.
+@pytest.mark.parametrize("n", [1, 2, 3, 7, 200, 1300])
 @pytest.mark.parametrize(
     ("frac", "nu_u", "k"),
     [(1.0, 0.5, 1), (1.0, 1.0, 2), (1.0, 10 / 3, 1), (0.37, 2.2, 3)],
@@ -79,16 +81,31 @@ def test_char_step_matches_twin(n, frac, nu_u, k):
         assert out_k[0].sum() + out_k[1].sum() == pytest.approx(before, rel=1e-13)
 
 
-def test_char_advance_matches_twin():
-    n = 300
+@pytest.mark.parametrize(
+    ("n", "nu_u", "k"),
+    [(300, 10 / 3, 1), (1300, 10 / 3, 5), (1300, 2.2, 1)],  # k = 5: the driver's
+)
+def test_char_advance_matches_twin(n, nu_u, k):
     r, h = _random_state(n)
     r_in = RNG.uniform(0.0, 0.2, 25)
     state_k = (r.copy(), h.copy())
     state_r = (r.copy(), h.copy())
-    K.char_advance(*state_k, r_in, 10 / 3, 0.02, 1, *[np.empty(n) for _ in range(3)])
-    R.char_advance(*state_r, r_in, 10 / 3, 0.02, 1, *[np.empty(n) for _ in range(3)])
+    K.char_advance(*state_k, r_in, nu_u, 0.02, k, *[np.empty(n) for _ in range(3)])
+    R.char_advance(*state_r, r_in, nu_u, 0.02, k, *[np.empty(n) for _ in range(3)])
     for a, b in zip(state_k, state_r, strict=True):
         np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-14)
+        assert np.all(a >= 0.0)
+
+
+def test_char_step_in_place_is_out_of_place():
+    # The fused sweep may write over its input (char_advance does, every step).
+    n = 1300
+    r, h = _random_state(n)
+    out = [np.empty(n) for _ in range(3)]
+    K.char_step(r, h, 0.1, 1.0, 10 / 3, 0.01, 5, *out)
+    K.char_step(r, h, 0.1, 1.0, 10 / 3, 0.01, 5, r, h, out[2])
+    np.testing.assert_array_equal(r, out[0])
+    np.testing.assert_array_equal(h, out[1])
 
 
 def test_settle_is_shared_and_exact():

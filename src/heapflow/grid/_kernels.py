@@ -37,7 +37,7 @@ __all__ = [
 ]
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath={"nnan", "ninf", "nsz"})
 def settle(r_star, h, ex):
     """Apply the exchange ``ex`` (static -> rolling, [L]) only where grains roll.
 
@@ -207,7 +207,118 @@ def advance(r, h, r_in, nu, nu_u, theta_dx, order, r1, h1, r2, h2):
             h[i] = 0.5 * (h[i] + h2[i])
 
 
-@njit(cache=True)
+#: Cells per block of the fused characteristic sweep. A block's buffer (r and h, two
+#: levels each: 32 B a cell, 8 KiB) stays in L1 through all k sub-steps, so memory
+#: sees each cell once per step whatever k is.
+CHAR_BLOCK = 256
+
+#: Compile options of the characteristic kernels. The fastmath flags are only the
+#: ones that change no finite result ("nnan", "ninf"; "nsz" at most flips the sign
+#: of a zero): the arithmetic stays in the twin's order, so kernel and twin agree
+#: to the last bit. They let LLVM turn np.minimum / np.maximum (NaN-propagating)
+#: into single min / max instructions and the ``* rolling`` mask into a select.
+#: The inputs are finite (the solver checks them), so nothing relies on NaNs.
+_CHAR_JIT = {
+    "cache": True,
+    "boundscheck": False,
+    "error_model": "numpy",
+    "fastmath": {"nnan", "ninf", "nsz"},
+}
+
+
+@njit(**_CHAR_JIT)
+def _char_sweep(r, h, r_in, frac, nu_u, theta_dx, k, r_out, h_out, buf, halo):
+    """One characteristic step (see :func:`char_step`), all k sub-steps fused.
+
+    The grid is swept left to right in blocks of nblk cells. A block is read once
+    (r shifted on the way in) into ``buf``, the k h sub-steps run over it as short
+    vectorised loops from one level to the next inside ``buf`` (in L1), and the
+    result is written once. ``buf`` holds four slots of ``stride = nblk + g``
+    values: r at levels 0 / 1 (even / odd sub-steps), then h at levels 0 / 1; cell
+    i0 + t sits at offset g + t of its slot.
+
+    Sub-step ``sub`` of cell i needs level ``sub`` of cells i - m - 1 and i - m
+    only (the foot lies to its left), so each h slot has a left halo of g = m + 1
+    cells: the last g cells of the previous block at that level, kept in
+    ``halo[sub]`` (cells left of the grid hold cell 0's value). A block reads r up
+    to its right neighbour, which the next block has not overwritten yet, so
+    ``r_out``, ``h_out`` may be ``r``, ``h`` themselves (in place).
+
+    Every index is a ``np.uint64``: numba then skips its negative-index wraparound
+    test, so the loops vectorise without taking views (each view costs a pair of
+    atomic reference counts; with views per block and level they took about a
+    quarter of the time).
+    """
+    n = r.shape[0]
+    s = nu_u * frac / k
+    m = int(np.floor(s))
+    w = s - m  # the foot lies between cells i - m - 1 (weight w) and i - m
+    w0 = 1.0 - w
+    src = s * theta_dx
+    g = m + 1
+    stride = buf.shape[0] // 4
+    nblk = stride - g
+    u = np.uint64
+    one = u(1)
+    gu = u(g)
+    su = u(stride)
+    for blk in range((n + nblk - 1) // nblk):
+        i0 = u(blk * nblk)
+        nb_int = min(nblk, n - blk * nblk)
+        more = blk * nblk + nb_int < n
+        nb = u(nb_int)
+        # r: cell i takes (1 - frac) r[i] + frac r[i+1]; the ghost N holds r_in.
+        for t in range(nb if more else nb - one):
+            ri = r[i0 + t]
+            buf[gu + t] = ri + frac * (r[i0 + t + one] - ri)
+        if not more:
+            ri = r[n - 1]
+            buf[gu + nb - one] = ri + frac * (r_in - ri)
+        h0 = u(2) * su + gu
+        for t in range(nb):
+            buf[h0 + t] = h[i0 + t]
+        for sub in range(k):
+            p = u(sub & 1)
+            rs = p * su + gu  # level sub: r of cell i0 + t at buf[rs + t]
+            hs = (u(2) + p) * su  # ... h at buf[hs + g + t], halo below
+            rd = (one - p) * su + gu  # level sub + 1: r at buf[rd + t]
+            hd = (u(3) - p) * su + gu  # ... h at buf[hd + t]
+            for t in range(g):
+                buf[hs + u(t)] = buf[hs + gu] if blk == 0 else halo[sub, t]
+            if more:
+                for t in range(g):
+                    halo[sub, t] = buf[hs + nb + u(t)]
+            # ex = h - (foot value + source), in the twin's order: ex is then
+            # mostly exact, and settle's h - ex gives the foot value back without a
+            # second rounding. (The cheaper w (h - b) - src is ~8 % faster, but
+            # rounds in both fields: mass defects up to 10x larger in our runs.)
+            if m == 0:  # always so from the driver (s <= 0.9): a is the cell itself
+                for t in range(nb):
+                    hc = buf[hs + one + t]
+                    ex = hc - (w0 * hc + w * buf[hs + t] + src)
+                    buf[rd + t], buf[hd + t] = settle(buf[rs + t], hc, ex)
+            else:  # a = h[i - m] at buf[hs + 1 + t], b = h[i - m - 1] at buf[hs + t]
+                for t in range(nb):
+                    hc = buf[hs + gu + t]
+                    ex = hc - (w0 * buf[hs + one + t] + w * buf[hs + t] + src)
+                    buf[rd + t], buf[hd + t] = settle(buf[rs + t], hc, ex)
+        p = u(k & 1)
+        rk = p * su + gu
+        hk = (u(2) + p) * su + gu
+        for t in range(nb):
+            r_out[i0 + t] = buf[rk + t]
+            h_out[i0 + t] = buf[hk + t]
+
+
+@njit(**_CHAR_JIT)
+def _char_buffers(nu_u, frac, k):
+    # Block buffer and halos of _char_sweep; a block is at least as wide as a halo.
+    g = int(np.floor(nu_u * frac / k)) + 1
+    nblk = max(CHAR_BLOCK, g)
+    return np.empty(4 * (nblk + g)), np.empty((k, g))
+
+
+@njit(**_CHAR_JIT)
 def char_step(r, h, r_in, frac, nu_u, theta_dx, k, r_out, h_out, tmp):
     """One step of the characteristic scheme, of length ``frac`` dx / v.
 
@@ -227,6 +338,9 @@ def char_step(r, h, r_in, frac, nu_u, theta_dx, k, r_out, h_out, tmp):
     exact shifts would split the grid into two interleaved sublattices that never
     exchange information (an odd-even staircase in h and a noisy r).
 
+    All k sub-steps run in one pass over memory (:func:`_char_sweep`): each cell
+    is read and written once per step, whatever k.
+
     Parameters
     ----------
     r, h : ndarray, shape (N,)
@@ -241,56 +355,24 @@ def char_step(r, h, r_in, frac, nu_u, theta_dx, k, r_out, h_out, tmp):
         theta_f dx [L].
     k : int
         Number of h sub-steps (>= 1).
-    r_out, h_out, tmp : ndarray, shape (N,)
-        Outputs and a work array (may not alias the inputs).
+    r_out, h_out : ndarray, shape (N,)
+        Outputs; they may be ``r``, ``h`` themselves (in place).
+    tmp : ndarray, shape (N,)
+        Unused (the sub-steps work in block buffers); kept for the callers.
     """
-    n = r.shape[0]
-    for i in range(n):
-        r_right = r[i + 1] if i + 1 < n else r_in
-        r_out[i] = r[i] + frac * (r_right - r[i])
-        h_out[i] = h[i]
-    s = nu_u * frac / k
-    m = int(np.floor(s))
-    w = s - m  # the foot lies between cells i - m - 1 (weight w) and i - m
-    src = s * theta_dx
-    # Ping-pong between h_out and tmp: each sub-step reads one and writes the other,
-    # so no copy pass is needed (one at the end if the result lands in tmp).
-    for sub in range(k):
-        hs = h_out if sub % 2 == 0 else tmp
-        hd = tmp if sub % 2 == 0 else h_out
-        # Near the left end the foot may fall off the grid: cells there hold h[0]
-        # (bare bed). Further right the stencil is always inside, without branches.
-        lead = min(m + 1, n)
-        for i in range(lead):
-            j = i - m
-            a = hs[j] if j >= 0 else hs[0]
-            b = hs[j - 1] if j - 1 >= 0 else hs[0]
-            ex = hs[i] - ((1.0 - w) * a + w * b + src)
-            r_out[i], hd[i] = settle(r_out[i], hs[i], ex)
-        for i in range(lead, n):
-            ex = hs[i] - ((1.0 - w) * hs[i - m] + w * hs[i - m - 1] + src)
-            r_out[i], hd[i] = settle(r_out[i], hs[i], ex)
-    if k % 2 == 1:
-        for i in range(n):
-            h_out[i] = tmp[i]
+    buf, halo = _char_buffers(nu_u, frac, k)
+    _char_sweep(r, h, r_in, frac, nu_u, theta_dx, k, r_out, h_out, buf, halo)
 
 
-@njit(cache=True)
+@njit(**_CHAR_JIT)
 def char_advance(r, h, r_in, nu_u, theta_dx, k, r1, h1, tmp):
     """Advance ``r``, ``h`` in place by ``len(r_in)`` full characteristic steps.
 
     Each step has frac = 1 (dt = dx / v); ``r_in[n]`` is the mean of r0 over step
-    n [L]. See :func:`char_step` for the stencil.
+    n [L]. See :func:`char_step` for the stencil. The steps run in place, one fused
+    pass each (read r, h; write r, h: 32 B a cell update); ``r1``, ``h1``, ``tmp``
+    are unused and kept for the callers.
     """
-    n = r.shape[0]
-    odd = False
+    buf, halo = _char_buffers(nu_u, 1.0, k)
     for st in range(r_in.shape[0]):
-        if odd:
-            char_step(r1, h1, r_in[st], 1.0, nu_u, theta_dx, k, r, h, tmp)
-        else:
-            char_step(r, h, r_in[st], 1.0, nu_u, theta_dx, k, r1, h1, tmp)
-        odd = not odd
-    if odd:
-        for i in range(n):
-            r[i] = r1[i]
-            h[i] = h1[i]
+        _char_sweep(r, h, r_in[st], 1.0, nu_u, theta_dx, k, r, h, buf, halo)

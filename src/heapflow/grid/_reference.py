@@ -91,7 +91,6 @@ def char_step(r, h, r_in, frac, nu_u, theta_dx, k, r_out, h_out, tmp) -> None:
         ex = hh - ((1.0 - w) * a + w * b + s * theta_dx)
         r_star, hh = settle(r_star, hh, ex)
     r_out[:], h_out[:] = r_star, hh
-    tmp[:] = hh
 
 
 def char_advance(r, h, r_in, nu_u, theta_dx, k, r1, h1, tmp) -> None:

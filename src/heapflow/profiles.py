@@ -128,7 +128,8 @@ class PiecewiseLinear:
         w = x1 - x0
         # A zero-width segment is a jump: its right end is the right limit.
         at_jump = 1.0 if side == "right" else 0.0
-        with np.errstate(divide="ignore", invalid="ignore"):
+        # A subnormal width overflows the division; the clip below bounds it anyway.
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             frac = np.where(w > 0, (xq - x0) / np.where(w > 0, w, 1.0), at_jump)
         frac = np.clip(frac, 0.0, 1.0)
         out = y0 + (y1 - y0) * frac

@@ -7,6 +7,8 @@ from pathlib import Path
 
 import pytest
 
+import heapflow as hf
+from heapflow import io
 from heapflow.cli import main
 from heapflow.config import (
     CASES,
@@ -148,3 +150,20 @@ def test_config_command_prints_a_loadable_file(tmp_path, capsys):
         assert main(["config", "--case", case]) == 0
         text = capsys.readouterr().out
         assert loads_config(text) == default_config(case)
+
+
+def test_table_pile_with_a_rolling_layer_round_trips(tmp_path):
+    text = default_config_text("empty").replace(
+        'kind = "empty"',
+        'kind = "table"\nx = [-1.0, 0.0]\nh = [0.0, 0.3]\nr = [0.0, 0.05]',
+    )
+    cfg = loads_config(text)
+    assert cfg.initial == hf.TablePile(x=(-1.0, 0.0), h=(0.0, 0.3), r=(0.0, 0.05))
+    assert loads_config(to_toml(cfg)) == cfg
+    sol = hf.solve(cfg.problem, 0.5, method="exact")
+    path = tmp_path / "s.nc"
+    io.save(sol, path)
+    assert io.load(path).problem == cfg.problem
+    bad = text.replace("r = [0.0, 0.05]", "r = [0.0, -0.05]")
+    with pytest.raises(ConfigError, match=r"\[initial\] TablePile\.r\[1\] = -0\.05"):
+        loads_config(bad)

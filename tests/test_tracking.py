@@ -489,3 +489,78 @@ def test_solver_events_carry_the_papers_labels(v_u):
     pile = hf.TablePile(x=(-1.0, 0.0), h=(0.0, 0.2))
     sol = hf.solve(hf.Problem(material=material, initial=pile), 5.0, method="exact")
     assert sol.events and not any(e.label for e in sol.events)
+
+
+# --------------------------------------------------- a layer rolling at t = 0
+
+ROLLING_CASES = {
+    "layer inside, no inflow": (
+        hf.TablePile(x=(-2.0, -1.0, -0.5, 0.0), h=(0.0, 0.3, 0.45, 0.6),
+                     r=(0.0, 0.05, 0.08, 0.0)),
+        hf.ConstantInflow(r0=0.0),
+    ),
+    "layer to the wall, matching inflow": (
+        hf.TablePile(x=(-2.0, -1.0, -0.5, 0.0), h=(0.0, 0.3, 0.45, 0.6),
+                     r=(0.0, 0.05, 0.08, 0.1)),
+        hf.ConstantInflow(r0=0.1),
+    ),
+    "layer to the wall, other inflow": (
+        hf.TablePile(x=(-2.0, -1.0, -0.5, 0.0), h=(0.0, 0.3, 0.45, 0.6),
+                     r=(0.0, 0.05, 0.08, 0.1)),
+        hf.ConstantInflow(r0=0.05),
+    ),
+    "jump at the foot": (
+        hf.TablePile(x=(-1.0, 0.0), h=(0.0, 0.4), r=(0.05, 0.05)),
+        hf.ConstantInflow(r0=0.05),
+    ),
+    "a patch and pouring": (
+        hf.TablePile(x=(-2.0, -1.2, -0.6, 0.0), h=(0.0, 0.5, 0.7, 0.8),
+                     r=(0.0, 0.06, 0.0, 0.0)),
+        hf.ConstantInflow(r0=0.1),
+    ),
+}  # fmt: skip
+
+
+@pytest.mark.parametrize("v_u", [0.5, 1.0, 1 / 0.3])
+@pytest.mark.parametrize("name", sorted(ROLLING_CASES))
+def test_a_layer_rolling_at_t0(name, v_u):
+    """TablePile(r=...): the state starts from the table, grains (h + r) are
+    conserved, the PDE holds, and the grid converges to it (measured L1(h) order
+    0.70-1.0)."""
+    pile, inflow = ROLLING_CASES[name]
+    prob = problem(hf.Material(v_u=v_u), inflow, pile)
+    assert prob.initial_mass() == pytest.approx(
+        np.trapezoid(pile.h, pile.x) + np.trapezoid(pile.r, pile.x), rel=1e-14
+    )
+    t_end = 6.0
+    run = run_exact(prob, t_end)
+    r0, h0 = run.state(0.0)
+    x = np.linspace(pile.x[0], 0.0, 201)[1:-1]
+    np.testing.assert_allclose(r0(x), np.interp(x, pile.x, pile.r), atol=1e-14)
+    np.testing.assert_allclose(h0(x), np.interp(x, pile.x, pile.h), atol=1e-14)
+    for t in np.linspace(0.0, t_end, 31):
+        assert _total(run, t) == pytest.approx(
+            prob.initial_mass() + float(prob.poured(t)), rel=1e-12
+        )
+    # While the layer still rolls everywhere it was (it drains without inflow).
+    assert_pde_holds(Dense(run), prob.material, 0.4, n=600, seed=10, delta=1e-7)
+    _, h_exact = run.state(t_end)
+    errs = []
+    dxs = (0.02, 0.01, 0.005)
+    for dx in dxs:
+        sol = hf.solve(prob, t_end, t_eval=[0.0, t_end], dx=dx)
+        assert sol.diagnostics["mass_defect"][0] == pytest.approx(0.0, abs=1e-12)
+        edges = np.concatenate((sol.x - 0.5 * dx, [0.0]))
+        cum = np.array([h_exact.integral(edges[0], e) for e in edges])
+        errs.append(float(np.abs(sol.h[-1] - np.diff(cum) / dx).sum() * dx))
+    order = np.polyfit(np.log2(dxs), np.log2(errs), 1)[0]
+    assert order >= 0.6 and errs[-1] < 2e-3, errs
+
+
+def test_rolling_table_validation():
+    with pytest.raises(ValueError, match=r"TablePile\.r has 1"):
+        hf.TablePile(x=(-1.0, 0.0), h=(0.0, 0.2), r=(0.1,))
+    with pytest.raises(ValueError, match=r"TablePile\.r\[1\] = -0\.1"):
+        hf.TablePile(x=(-1.0, 0.0), h=(0.0, 0.2), r=(0.0, -0.1))
+    # All zero is no layer at all.
+    assert hf.TablePile(x=(-1.0, 0.0), h=(0.0, 0.2), r=(0.0, 0.0)).r is None

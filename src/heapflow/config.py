@@ -7,7 +7,7 @@ A config file has one table per dataclass::
                                                             LinearInflow(v0),
                                                             TableInflow(t, r0)
     [initial]    kind = "empty" | "critical" | "table"   -> EmptyBed(), CriticalPile(d),
-                                                            TablePile(x, h)
+                                                            TablePile(x, h, r)
     [solver]     method = "grid" | "exact", dx, cfl, scheme  -> SolverSpec (optional)
     [output]     t_end, times, n_eval                    -> OutputSpec
     [model]      exchange, gamma, velocity, g, geometry,  -> Model (optional; the
@@ -228,7 +228,7 @@ _INFLOW_KINDS: dict[str, tuple[type, dict[str, str]]] = {
 _INITIAL_KINDS: dict[str, tuple[type, dict[str, str]]] = {
     "empty": (EmptyBed, {}),
     "critical": (CriticalPile, {"d": "float"}),
-    "table": (TablePile, {"x": "floats", "h": "floats"}),
+    "table": (TablePile, {"x": "floats", "h": "floats", "r": "floats"}),
 }
 _PLAIN: dict[str, tuple[type, dict[str, str]]] = {
     "material": (Material, {"v": "float", "v_u": "float", "theta_f": "float"}),
@@ -555,6 +555,7 @@ _COMMENTS = {
     ("initial", "d"): "horizontal size of the critical pile [L], >= 0",
     ("initial", "x"): "node positions [L], increasing, <= 0",
     ("initial", "h"): "static height at the nodes [L], >= 0",
+    ("initial", "r"): "optional: layer rolling at t = 0 at the nodes [L], >= 0",
     ("solver", "method"): '"grid" (finite volumes) | "exact" (event-driven)',
     ("solver", "dx"): "grid: cell width [L], > 0",
     ("solver", "cfl"): "grid: Courant number, (0, 1] upwind, (0, 0.5] muscl",

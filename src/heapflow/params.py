@@ -290,10 +290,15 @@ class TablePile:
         Node positions [L], strictly increasing, all <= 0 (the wall is at x = 0).
     h : sequence of float
         Static height at each node [L], each >= 0, same length as ``x``.
+    r : sequence of float, optional
+        Thickness of a layer already rolling at t = 0 at each node [L], each >= 0,
+        same length as ``x`` (piecewise linear like h; kept constant from the last
+        node to the wall, zero beyond the first). None: nothing rolls at t = 0.
     """
 
     x: tuple[float, ...] = (-1.0, 0.0)
     h: tuple[float, ...] = (0.0, 0.5)
+    r: tuple[float, ...] | None = None
 
     def __post_init__(self) -> None:
         x = _table("TablePile", "x", self.x)
@@ -315,6 +320,17 @@ class TablePile:
                 raise ValueError(f"TablePile.h[{i}] = {value!r}; it must be >= 0")
         object.__setattr__(self, "x", x)
         object.__setattr__(self, "h", h)
+        if self.r is not None:
+            r = _table("TablePile", "r", self.r)
+            if len(r) != len(x):
+                raise ValueError(
+                    f"TablePile.x has {len(x)} values but TablePile.r has {len(r)}; "
+                    "they must have equal length"
+                )
+            for i, value in enumerate(r):
+                if value < 0.0:
+                    raise ValueError(f"TablePile.r[{i}] = {value!r}; it must be >= 0")
+            object.__setattr__(self, "r", r if any(v > 0.0 for v in r) else None)
 
     def breakpoints(
         self, theta_f: float
@@ -326,10 +342,24 @@ class TablePile:
             h.append(h[-1])
         return tuple(x), tuple(h)
 
+    def rolling(self) -> tuple[tuple[float, ...], tuple[float, ...]] | None:
+        """Nodes (x, r) of the layer rolling at t = 0 [L], extended to the wall."""
+        if self.r is None:
+            return None
+        x, r = list(self.x), list(self.r)
+        if x[-1] < 0.0:
+            x.append(0.0)
+            r.append(r[-1])
+        return tuple(x), tuple(r)
+
     def mass(self, theta_f: float) -> float:
-        """Grains initially present, the integral of h [L^2] (trapezoid, exact)."""
+        """Grains initially present, the integral of h + r [L^2] (trapezoid, exact)."""
         x, h = self.breakpoints(theta_f)
-        return float(np.sum(0.5 * (np.add(h[1:], h[:-1])) * np.diff(x)))
+        total = float(np.sum(0.5 * (np.add(h[1:], h[:-1])) * np.diff(x)))
+        if self.r is not None:
+            x, r = self.rolling()
+            total += float(np.sum(0.5 * (np.add(r[1:], r[:-1])) * np.diff(x)))
+        return total
 
 
 InitialPile = EmptyBed | CriticalPile | TablePile
@@ -490,6 +520,12 @@ class Problem:
     def initial_profile(self) -> tuple[tuple[float, ...], tuple[float, ...]]:
         """Nodes (x, h) of h(x, 0) [L]; h = 0 beyond the first node."""
         return self.initial.breakpoints(self.material.theta_f)
+
+    def initial_rolling(self) -> tuple[tuple[float, ...], tuple[float, ...]] | None:
+        """Nodes (x, r) of r(x, 0) [L], or None if nothing rolls at t = 0."""
+        if isinstance(self.initial, TablePile):
+            return self.initial.rolling()
+        return None
 
     def initial_mass(self) -> float:
         """Grains present at t = 0 [L^2]."""

@@ -38,6 +38,7 @@ from .solver import (
     _events,
     _inflow_means,
     _initial_extent,
+    _rolling_means,
     char_substeps,
     pad_outputs,
 )
@@ -217,11 +218,11 @@ def solve_models(
     t0_cpu, t0_wall = time.process_time(), time.perf_counter()
     faces = dx * np.arange(-n_cells, 1, dtype=float)
     h = _cell_means(problem, faces)
-    r = np.zeros(n_cells)
+    r = _rolling_means(problem, faces)
     wc, wf = model_weights(n_cells, dx, a)
     # 2 pi per radian for the cone: totals are volumes.
     scale = dx * (2.0 * math.pi if a is not None else 1.0)
-    mass0 = float(np.dot(wc[:-1], h) * scale)
+    mass0 = float(np.dot(wc[:-1], h + r) * scale)
     wall_w = float(wf[-1]) * (2.0 * math.pi if a is not None else 1.0)
     work = [np.empty(n_cells) for _ in range(3)]
     k_thick = 0 if thin else char_substeps(vu / v)

@@ -98,7 +98,20 @@ def _cell_means(problem: Problem, faces: np.ndarray) -> np.ndarray:
     h = 0 beyond the first node (a vertical step if h > 0 there) and keeps the last
     value up to the wall (:meth:`heapflow.params.TablePile.breakpoints`).
     """
-    xs, hs = (np.asarray(a, dtype=float) for a in problem.initial_profile())
+    return _profile_means(problem.initial_profile(), faces)
+
+
+def _rolling_means(problem: Problem, faces: np.ndarray) -> np.ndarray:
+    """Exact cell averages of the initial rolling layer r(x, 0) [L] (zero if none)."""
+    nodes = problem.initial_rolling()
+    if nodes is None:
+        return np.zeros(faces.size - 1)
+    return _profile_means(nodes, faces)
+
+
+def _profile_means(nodes, faces: np.ndarray) -> np.ndarray:
+    """Cell averages of a piecewise-linear profile given at nodes (x, y) [L]."""
+    xs, hs = (np.asarray(a, dtype=float) for a in nodes)
     # Cumulative integral from -inf, C(x), at the nodes; h = 0 left of xs[0].
     seg = 0.5 * (hs[1:] + hs[:-1]) * np.diff(xs)
     c_nodes = np.concatenate(([0.0], np.cumsum(seg)))
@@ -120,6 +133,9 @@ def _cell_means(problem: Problem, faces: np.ndarray) -> np.ndarray:
 
 def _initial_extent(problem: Problem) -> float:
     xs, hs = problem.initial_profile()
+    rolling = problem.initial_rolling()
+    if rolling is not None:
+        hs = [h + r for h, r in zip(hs, rolling[1], strict=True)]
     pos = [x for x, h in zip(xs, hs, strict=True) if h > 0.0]
     return float(-min(pos)) if pos else 0.0
 
@@ -276,8 +292,8 @@ def solve_grid(
     n_cells = max(math.ceil(length / dx) + _GUARD, 2 * _GUARD)
     faces = dx * (np.arange(-n_cells, 1, dtype=float))
     h = _cell_means(problem, faces)
-    r = np.zeros(n_cells)
-    mass0 = float(h.sum() * dx)
+    r = _rolling_means(problem, faces)
+    mass0 = float((h.sum() + r.sum()) * dx)
     work = [np.empty(n_cells) for _ in range(4)]
 
     dt_max = cfl * dx / max(v, vu) if order > 0 else dx / v

@@ -193,7 +193,7 @@ class ExactRun:
     # ------------------------------------------------------------------- march
     def _run(self, static: Static) -> None:
         t = 0.0
-        regions: list[Region] = []
+        static, regions = self._initial_regions(static)
         while True:
             regions = self._maybe_start(static, regions, t)
             if len(self.snapshots) > self.max_events:
@@ -214,6 +214,69 @@ class ExactRun:
                 tol = 1e-9 * extent  # no progress in floating point: below round-off
             t = t_next
             static, regions = self._handle(t, static, regions, tol)
+
+    def _initial_regions(self, static: Static):
+        """Rolling regions of a layer already rolling at t = 0 (``TablePile.r``).
+
+        Each stretch of pieces where r > 0 is a region: on each piece h and q = r + k h
+        are linear, a node sits where either breaks, its ends are edges (a jump at the
+        pile's first node if r > 0 there) rebuilt by the front conditions, and if it
+        reaches the wall q there follows the inflow.
+        """
+        nodes = self.problem.initial_rolling()
+        if nodes is None:
+            return static, []
+        xs, rs = nodes
+        hs = self.problem.initial_profile()[1]
+        t, tol = 0.0, 1e-12 * self.scale_x
+        work = []
+        n, i = len(xs), 0
+        while i < n - 1:
+            if rs[i] <= 0.0 and rs[i + 1] <= 0.0:
+                i += 1
+                continue
+            k = i + 1  # the stretch runs over pieces i .. k-1
+            while k < n - 1 and rs[k] > 0.0:
+                k += 1
+            segs, nds = [], []
+            for p in range(i, k):
+                w = xs[p + 1] - xs[p]
+                h_sl = (hs[p + 1] - hs[p]) / w
+                q_sl = (rs[p + 1] - rs[p]) / w + self.k * h_sl
+                seg = Segment(
+                    rolling_h(hs[p], h_sl, xs[p], t, self.vu, self.th),
+                    rolling_q(rs[p] + self.k * hs[p], q_sl, xs[p], t, self.v, self.a),
+                )
+                if segs:
+                    new_nodes, mid = self._classify(segs[-1], seg, xs[p], t, tol)
+                    if not new_nodes:
+                        continue  # the same linear fields: one segment
+                    nds += new_nodes
+                    segs += mid
+                segs.append(seg)
+            lower = Edge(xs[i], t, 0.0, "jump" if rs[i] > 0.0 else "advancing", hs[i])
+            at_wall = k == n - 1 and rs[k] > 0.0
+            upper = None if at_wall else Edge(xs[k], t, 0.0, "tail", hs[k])
+            work.append([lower, segs, nds, upper])
+            i = k
+        if not work:
+            return static, []
+        view = [Region(w[0], tuple(w[1]), tuple(w[2]), w[3]) for w in work]
+        static = self._settle_static(static, view, t)
+        for w in work:
+            if w[3] is not None:
+                w[3] = self._rebuild_tail(w, t)
+        frozen_view = [Region(w[0], tuple(w[1]), tuple(w[2]), w[3]) for w in work]
+        regions = []
+        for j, w in enumerate(work):
+            self._rebuild_lower(w, t, static, frozen_view[:j], tol)
+            if w[3] is None:  # at the wall q must follow r0(t) + k h(0, t)
+                q_new = self._wall_q(w[1][-1].h, t)
+                if not w[1][-1].q.same_as(q_new, 0.0, t, tol):
+                    w[1].append(Segment(w[1][-1].h, q_new))
+                    w[2].append(Node(0.0, t, -self.v, "q"))
+            regions.append(Region(w[0], tuple(w[1]), tuple(w[2]), w[3]))
+        return static, regions
 
     def _attached(self, regions) -> bool:
         return bool(regions) and regions[-1].upper is None

@@ -78,3 +78,20 @@ def assert_conserved(sol, times, initial_mass=0.0, rtol=1e-12):
     assert worst < rtol, (
         f"grain conservation, Eq. (e2001): worst relative defect {worst:.3e}"
     )
+
+
+def grid_l1_h_against(h_exact, problem, t_end, dxs, x_min=-np.inf):
+    """L1 errors of the grid's h at t_end against an exact profile, one per dx, and
+    their fitted order. The exact profile is cell-averaged exactly (from x_min, a
+    far wall, on)."""
+    import heapflow as hf
+
+    errors = []
+    for dx in dxs:
+        sol = hf.solve(problem, t_end, t_eval=[t_end], dx=dx)
+        edges = np.concatenate((sol.x - 0.5 * dx, [0.0]))
+        lo = max(edges[0], x_min)
+        cum = np.array([h_exact.integral(lo, e) for e in edges])
+        errors.append(float(np.abs(sol.h[-1] - np.diff(cum) / dx).sum() * dx))
+    order = float(np.polyfit(np.log2(dxs), np.log2(errors), 1)[0])
+    return errors, order

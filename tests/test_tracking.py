@@ -6,7 +6,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import heapflow as hf
-from exact_checks import assert_pde_holds
+from exact_checks import assert_pde_holds, grid_l1_h_against
 from heapflow import EventKind, exact
 from heapflow.tracking import run_exact
 
@@ -413,15 +413,9 @@ def test_a_tail_that_overtakes_stale_nodes_keeps_the_pile_ahead():
     assert _total(run, t_end) == pytest.approx(
         prob.initial_mass() + float(prob.poured(t_end)), rel=1e-12
     )
-    _, h_exact = run.state(t_end)
-    errors = []
-    dxs = (0.01, 0.005, 0.0025)
-    for dx in dxs:
-        sol = hf.solve(prob, t_end, t_eval=[t_end], dx=dx)
-        edges = np.concatenate((sol.x - 0.5 * dx, [0.0]))
-        cum = np.array([h_exact.integral(edges[0], e) for e in edges])
-        errors.append(float(np.abs(sol.h[-1] - np.diff(cum) / dx).sum() * dx))
-    order = np.polyfit(np.log2(dxs), np.log2(errors), 1)[0]
+    errors, order = grid_l1_h_against(
+        run.state(t_end)[1], prob, t_end, (0.01, 0.005, 0.0025)
+    )
     print("L1(h)", errors, "order", order)  # measured 3.3e-3, 1.6e-3, 7.4e-4: 1.08
     assert order >= 0.8 and errors[-1] < 2e-3
 
@@ -544,16 +538,11 @@ def test_a_layer_rolling_at_t0(name, v_u):
         )
     # While the layer still rolls everywhere it was (it drains without inflow).
     assert_pde_holds(Dense(run), prob.material, 0.4, n=600, seed=10, delta=1e-7)
-    _, h_exact = run.state(t_end)
-    errs = []
-    dxs = (0.02, 0.01, 0.005)
-    for dx in dxs:
-        sol = hf.solve(prob, t_end, t_eval=[0.0, t_end], dx=dx)
-        assert sol.diagnostics["mass_defect"][0] == pytest.approx(0.0, abs=1e-12)
-        edges = np.concatenate((sol.x - 0.5 * dx, [0.0]))
-        cum = np.array([h_exact.integral(edges[0], e) for e in edges])
-        errs.append(float(np.abs(sol.h[-1] - np.diff(cum) / dx).sum() * dx))
-    order = np.polyfit(np.log2(dxs), np.log2(errs), 1)[0]
+    sol = hf.solve(prob, 1.0, t_eval=[0.0], dx=0.01)  # starts with h + r on the grid
+    assert sol.diagnostics["mass_defect"][0] == pytest.approx(0.0, abs=1e-12)
+    errs, order = grid_l1_h_against(
+        run.state(t_end)[1], prob, t_end, (0.02, 0.01, 0.005)
+    )
     assert order >= 0.6 and errs[-1] < 2e-3, errs
 
 

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import heapflow as hf
-from exact_checks import assert_pde_holds
+from exact_checks import assert_pde_holds, grid_l1_h_against
 from heapflow import EventKind, beyond
 from heapflow.tracking import run_exact
 from test_tracking import UNSUPPORTED, Dense, _harsh_problem, _total
@@ -54,16 +54,9 @@ def test_silo_exact_and_grid_agree():
         closed = beyond.Silo(material=material, r0=R0, far_wall=big_l)
         t = closed.t_fill + 1.6 * closed.period
         prob = hf.Problem(material=material, model=hf.Model(far_wall=big_l))
-        _, h_exact = run_exact(prob, t).state(t)
-        errs = []
-        ns = (40, 80, 160)
-        for n in ns:
-            dx = big_l / n
-            sol = hf.solve(prob, t, t_eval=[t], dx=dx)
-            edges = np.concatenate((sol.x - 0.5 * dx, [0.0]))
-            cum = np.array([h_exact.integral(max(edges[0], -big_l), e) for e in edges])
-            errs.append(float(np.abs(sol.h[-1] - np.diff(cum) / dx).sum() * dx))
-        order = -np.polyfit(np.log2(ns), np.log2(errs), 1)[0]
+        h_exact = run_exact(prob, t).state(t)[1]
+        dxs = tuple(big_l / n for n in (40, 80, 160))
+        errs, order = grid_l1_h_against(h_exact, prob, t, dxs, x_min=-big_l)
         print(f"silo L = {big_l}: L1(h) {errs}, order {order:.2f}")
         assert order >= order_min, errs
 
@@ -155,13 +148,7 @@ def test_a_cliff_climbs_from_the_far_wall():
         )
     assert_pde_holds(Dense(run), material, t_end, n=300, seed=9, delta=1e-7)
     # The grid converges to it (measured L1(h) 1.3e-3, 7.0e-4, 4.0e-4).
-    _, h_exact = run.state(t_end)
-    errs = []
-    dxs = (0.01, 0.005, 0.0025)
-    for dx in dxs:
-        sol = hf.solve(prob, t_end, t_eval=[t_end], dx=dx)
-        edges = np.concatenate((sol.x - 0.5 * dx, [0.0]))
-        cum = np.array([h_exact.integral(max(edges[0], -1.0), e) for e in edges])
-        errs.append(float(np.abs(sol.h[-1] - np.diff(cum) / dx).sum() * dx))
-    order = np.polyfit(np.log2(dxs), np.log2(errs), 1)[0]
+    errs, order = grid_l1_h_against(
+        run.state(t_end)[1], prob, t_end, (0.01, 0.005, 0.0025), x_min=-1.0
+    )
     assert order >= 0.7, errs

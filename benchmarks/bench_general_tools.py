@@ -59,12 +59,11 @@ from __future__ import annotations
 
 import argparse
 import os
-import platform
-import subprocess
 import sys
 import time
 import warnings
 
+import bench_grid  # the machine line, shared with the grid benchmark
 import numpy as np
 
 import heapflow as hf
@@ -93,15 +92,6 @@ SWITCH = {
 
 
 def machine() -> str:
-    try:
-        out = subprocess.run(["lscpu"], capture_output=True, text=True).stdout
-        model = next(
-            line.split(":", 1)[1].strip()
-            for line in out.splitlines()
-            if line.startswith("Model name")
-        )
-    except (OSError, StopIteration):
-        model = platform.processor()
     import numba
     import pde
 
@@ -112,8 +102,7 @@ def machine() -> str:
     except ImportError:
         fipy_ver = ""
     return (
-        f"{model}, {os.cpu_count()} cores, Python {platform.python_version()}, "
-        f"NumPy {np.__version__}, numba {numba.__version__}, "
+        f"{bench_grid.machine()}, NumPy {np.__version__}, numba {numba.__version__}, "
         f"py-pde {pde.__version__}{fipy_ver}"
     )
 

@@ -6,7 +6,9 @@ event is the earliest of a few closed-form times: two nodes meet, a node reaches
 wall, an edge reaches a break of the static pile, the jump at the front vanishes, r
 reaches zero inside a rolling region (which then splits in two), an inflow break
 enters. At an event the structure is rebuilt locally and the march goes on. The front
-conditions at the edges are derived in ``docs/method.md``.
+conditions at the edges are derived in ``docs/method.md``; they live in
+:mod:`heapflow.tracking.edges`, and what a run looks like at a time (its foot, its
+profiles) in :mod:`heapflow.tracking.view`. This module is the march.
 
 Supported: any number of rolling regions over any static pile (the pile may be
 steeper than critical: erosion), regions that split where the layer runs dry while
@@ -21,7 +23,7 @@ from __future__ import annotations
 import bisect
 import math
 import time
-from dataclasses import dataclass, replace
+from dataclasses import replace
 
 import numpy as np
 
@@ -34,24 +36,14 @@ from ..params import (
     Problem,
     TableInflow,
 )
-from ..profiles import PiecewiseLinear
+from .edges import UNSUPPORTED, EdgeRules
 from .state import Edge, Lin, Node, Region, Segment, Static, rolling_h, rolling_q
+from .view import Snapshot, StateView
 
 __all__ = ["ExactRun", "run_exact", "solve_exact"]
 
-_UNSUPPORTED = "which the exact solver does not support yet (use method='grid')"
 
-
-@dataclass(frozen=True, slots=True)
-class _Snapshot:
-    """The state on [t_start, next event): all positions move linearly inside."""
-
-    t_start: float
-    static: Static
-    regions: tuple[Region, ...]
-
-
-class ExactRun:
+class ExactRun(EdgeRules, StateView):
     """The exact evolution: snapshots between events, the event log, the front."""
 
     def __init__(self, problem: Problem, t_end: float, max_events: int = 200_000):
@@ -81,7 +73,7 @@ class ExactRun:
         far = problem.model.far_wall
         self.x_wall = None if far is None else -float(far)  # the silo's far wall
         self.scale_x = max(1.0, max(abs(x) for x in xs))
-        self.snapshots: list[_Snapshot] = []
+        self.snapshots: list[Snapshot] = []
         self.starts: list[float] = []
         self.events: list[Event] = []
         self._stopped_once = False
@@ -145,51 +137,6 @@ class ExactRun:
         near = [xs for xs in static.x if abs(xs - x) <= tol]
         return static.slope_left_of(min(near) if near else x)
 
-    def _born_h(self, hs_value: float, hs_slope: float, x: float, t: float, c: float):
-        """The h piece born at an edge moving downhill at speed c [L/T].
-
-        h is continuous at the edge and obeys Eq. (e1) behind it, so
-        h_x = (v_u theta_f + c h_s') / (v_u + c); c = v behind a jump front (Eq. e3).
-        """
-        slope = (self.vu * self.th + c * hs_slope) / (self.vu + c)
-        return rolling_h(hs_value, slope, x, t, self.vu, self.th)
-
-    def _advancing_speed(self, q_x: float, hs: float) -> float | None:
-        """Speed c in (0, v] of a jumpless front with q slope q_x ahead of a static
-        slope hs, or None.
-
-        From (v - c) r_x = v_u (theta_f - h_x) at the front (r = 0 there), with
-        h_x = (v_u theta_f + c hs)/(v_u + c) and r_x = q_x - k h_x, one gets
-        A c^2 - (v A - B - v_u (theta_f - hs)) c - v B = 0, A = q_x - k hs,
-        B = v_u (q_x - k theta_f).
-        """
-        v, vu, th, k = self.v, self.vu, self.th, self.k
-        A = q_x - k * hs
-        B = vu * (q_x - k * th)
-        bq = -(v * A - B - vu * (th - hs))
-        cq = -v * B
-        roots = _quadratic_roots(A, bq, cq)
-        tol = 1e-12 * v
-        best = None
-        for c in roots:
-            if tol < c <= v * (1 + 1e-9):
-                c = min(c, v)
-                hx = (vu * th + c * hs) / (vu + c)
-                if q_x - k * hx > 1e-14 * (1.0 + abs(q_x)):
-                    best = c if best is None else max(best, c)
-        return best
-
-    def _start_speed(self, hs: float, dr0: float) -> float | None:
-        """Speed of a jumpless front leaving the wall when r0(0) = 0 and dr0/dt > 0."""
-        v, vu, th, k, a = self.v, self.vu, self.th, self.k, self.a
-        p = dr0 / v + a
-        e0 = vu * (p - k * th)
-        e1 = p + k * vu * (th - hs) / v - k * hs
-        roots = _quadratic_roots(-e1, v * e1 - e0 - vu * (th - hs), v * e0)
-        good = [c for c in roots if 0.0 < c <= v * (1 + 1e-12)]
-        return min(max(good), v) if good else None
-
-    # ------------------------------------------------------------------- march
     # ------------------------------------------------------------------- march
     def _run(self, static: Static) -> None:
         t = 0.0
@@ -313,7 +260,7 @@ class ExactRun:
         return [*regions, Region(edge, (seg,), ())]
 
     def _record(self, t, static, regions) -> None:
-        self.snapshots.append(_Snapshot(t, static, tuple(regions)))
+        self.snapshots.append(Snapshot(t, static, tuple(regions)))
         self.starts.append(t)
 
     def _r_at(self, seg: Segment, x: float, t: float) -> float:
@@ -401,7 +348,7 @@ class ExactRun:
                             what = (
                                 "method='exact': the rolling layer runs dry inside the "
                                 f"pile at t = {tz!r}, x = {x + n.speed * (tz - t)!r} "
-                                "where it erodes (h_x > theta_f), " + _UNSUPPORTED
+                                "where it erodes (h_x > theta_f), " + UNSUPPORTED
                             )
         # Two regions meeting (the upper end of one, the lower edge of the next). Tails
         # move downhill at v or faster and lower edges at v or slower, so this is a
@@ -416,7 +363,7 @@ class ExactRun:
                         tc,
                         (
                             f"method='exact': two rolling regions meet at t = {tc!r}, "
-                            + _UNSUPPORTED
+                            + UNSUPPORTED
                         ),
                     )
         return best, what
@@ -636,7 +583,7 @@ class ExactRun:
                         ):
                             raise ValueError(
                                 f"method='exact': at t = {t!r} a tail meets the cliff "
-                                "a far wall sent uphill, " + _UNSUPPORTED
+                                "a far wall sent uphill, " + UNSUPPORTED
                             )
                         return False  # the cliff reached the wall or met the tail
                     if up is not None:
@@ -652,7 +599,7 @@ class ExactRun:
                         raise ValueError(
                             f"method='exact': at t = {t!r}, x = {xn!r} an edge of the "
                             "rolling layer meets the step of h sent uphill from the "
-                            "far wall, " + _UNSUPPORTED
+                            "far wall, " + UNSUPPORTED
                         )
                 if i == 0:
                     node = nodes.pop(0)
@@ -795,315 +742,6 @@ class ExactRun:
                 return [left, *self._split(right, t, tol)]
             i = j + 1
         return [w]
-
-    def _rebuild_tail(self, w, t) -> Edge:
-        """The upper end of a region that no longer reaches the wall.
-
-        With r = 0 there, r_t + s r_x = 0 and r_t = v r_x + v_u (h_x - theta_f) give
-        s = -v - v_u (h_x - theta_f) / r_x; where the grains deposit (h_x < theta_f,
-        r_x < 0) the tail retreats downhill faster than v and both fields come from
-        inside the layer, so that speed is consistent. It freezes what it leaves with
-        the slope h_x + v_u (theta_f - h_x) / s.
-        """
-        up = w[3]
-        seg = w[1][-1]
-        xu = up.x(t)
-        hx = seg.h.sx
-        r_x = seg.q.sx - self.k * hx
-        jumping = up.mode == "tail jump" and self._r_at(seg, xu, t) > 1e-12 * (
-            1.0 + abs(seg.q.at(xu, t))
-        )
-        if hx > self.th * (1 + 1e-9) or jumping:
-            # Where the layer erodes, r grows along every characteristic that leaves
-            # the tail, while the static pile above feeds nothing: the last grain
-            # leaves at v and r jumps from 0 behind it, the jump changing at
-            # dr/dt = v_u (h_x - theta_f) along x + v t.
-            s = -self.v
-            freeze = hx + self.vu * (self.th - hx) / s
-            return Edge(xu, t, s, "tail jump", seg.h.at(xu, t), freeze)
-        if r_x >= -1e-14 * (1.0 + abs(seg.q.sx)):
-            raise ValueError(
-                f"method='exact': at t = {t!r}, x = {xu!r} the rolling layer ends "
-                "uphill with a flat r = 0 stretch, " + _UNSUPPORTED
-            )
-        s = -self.v - self.vu * (hx - self.th) / r_x
-        freeze = hx + self.vu * (self.th - hx) / s
-        return Edge(xu, t, s, "tail", seg.h.at(xu, t), freeze)
-
-    def _rebuild_lower(self, w, t, static, below, tol) -> None:
-        xe = w[0].x(t)
-        if w[0].mode == "cliff" and self._rebuild_cliff(w, t):
-            return
-        pinned = self.x_wall is not None and xe == self.x_wall
-        if pinned and self._rebuild_far_wall(w, t, tol):
-            return
-        if not pinned and self._rebuild_moving(w, t, static, below, tol):
-            return
-        self._climb(w, t)
-
-    def _rebuild_moving(self, w, t, static, below, tol) -> bool:
-        """A jump or advancing lower edge, if the front conditions allow one."""
-        lo, segs = w[0], w[1]
-        xe = lo.x(t)
-        first = segs[0]
-        hv = self._static_value(static, below, xe, t)
-        hs = self._static_slope_left(static, below, xe, t)
-        jump = self._r_at(first, xe, t)
-        # A jump of r at the edge (the front's own, or one a q node brought down to
-        # it) travels with the grains at v.
-        q_scale = max(1.0, abs(first.q.at(xe, t)))
-        if jump > (1e-12 if lo.mode == "jump" else 1e-9) * q_scale:
-            w[0] = Edge(xe, t, -self.v, "jump", hv)
-            self._prepend(w, t, self._born_h(hv, hs, xe, t, self.v), tol)
-            return True
-        if hs > self.th * (1 + 1e-12):
-            # Ahead the pile is steeper than critical: no jumpless front can enter it
-            # ((v - c) r_x = v_u (theta_f - h_x) < 0 would need r_x < 0). The grains go
-            # over the brink as a jump front at speed v whose jump grows from zero at
-            # the rate v_u (h_x - theta_f) of the erosion it feeds.
-            w[0] = Edge(xe, t, -self.v, "jump", hv)
-            self._prepend(w, t, self._born_h(hv, hs, xe, t, self.v), tol)
-            return True
-        c = self._advancing_speed(first.q.sx, hs)
-        if c is not None:
-            w[0] = Edge(xe, t, -c, "advancing", hv)
-            self._prepend(w, t, self._born_h(hv, hs, xe, t, c), tol)
-            return True
-        return False
-
-    def _climb(self, w, t) -> None:
-        """No front can advance: the edge climbs, freezing what it leaves (or stays)."""
-        first = w[1][0]
-        xe = w[0].x(t)
-        r_x = first.q.sx - self.k * first.h.sx
-        if r_x <= 1e-14 * (1.0 + abs(first.q.sx)):
-            raise ValueError(
-                f"method='exact': at t = {t!r}, x = {xe!r} the rolling layer ends "
-                "downhill with a flat r = 0 stretch, " + _UNSUPPORTED
-            )
-        speed = -self.v + self.vu * (self.th - first.h.sx) / r_x
-        if speed < -1e-9 * self.v:
-            raise ValueError(
-                f"method='exact': inconsistent front at t = {t!r}, x = {xe!r} "
-                f"(speed {speed!r}); please report this case"
-            )
-        h_here = first.h.at(xe, t)
-        if speed <= 1e-12 * self.v:
-            w[0] = Edge(xe, t, 0.0, "still", h_here)
-            return
-        # Behind an edge climbing at speed s the frozen slope is
-        # h_x + v_u (theta_f - h_x) / s (theta_f when s = v_u: the critical step
-        # of case (ii)).
-        frozen = first.h.sx + self.vu * (self.th - first.h.sx) / speed
-        w[0] = Edge(xe, t, speed, "receding", h_here, frozen)
-
-    def _rebuild_cliff(self, w, t) -> bool:
-        """A step of h climbing at v_u with static grains below it (a cliff facing
-        the flow); False once the jump of r at its foot is gone.
-
-        It starts where a jump of r reaches a far wall that the layer cannot fill
-        (``_rebuild_far_wall``). h jumps there by r/k and q is continuous, which is
-        the mass balance of a jump moving at v_u; the grains it leaves have the height
-        q(x_c(t), t)/k, so it freezes the slope (q_x + q_t / v_u) / k.
-        """
-        first = w[1][0]
-        xc = w[0].x(t)
-        q = first.q
-        if self._r_at(first, xc, t) <= 1e-12 * (1.0 + abs(q.at(xc, t))):
-            return False
-        freeze = (q.sx + q.st / self.vu) / self.k
-        w[0] = Edge(xc, t, self.vu, "cliff", q.at(xc, t) / self.k, freeze)
-        return True
-
-    def _rebuild_far_wall(self, w, t, tol) -> bool:
-        """The lower edge at the silo's far wall x = -L: no grains pass, r = 0.
-
-        q arrives from uphill, so r(-L, t) = 0 fixes h there: h(-L, t) = q(-L, t)/k,
-        hence h_t = q_t / k at the wall and, from h_t = v_u (theta_f - h_x),
-        h_x = theta_f - q_t / (k v_u). A jump J of r arriving at the wall becomes a
-        step J / k of h that climbs at v_u (``docs/beyond.md``, the silo).
-        """
-        xw = self.x_wall
-        first = w[1][0]
-        q = first.q
-        hx = self.th - q.st / (self.k * self.vu)
-        h_new = rolling_h(q.at(xw, t) / self.k, hx, xw, t, self.vu, self.th)
-        r_x = q.sx - self.k * hx
-        if w[0].speed < 0.0:
-            self.events.append(Event(t=t, x=xw, kind=EventKind.FRONT_REACHES_FAR_WALL))
-        if r_x < -1e-12 * (1.0 + abs(q.sx)):
-            # With that h, r would fall below zero uphill of the wall: the layer
-            # does not reach it. With r = 0 arriving, the edge simply climbs back
-            # (its speed -v + v_u (theta_f - h_x)/r_x is then >= 0); a jump cannot.
-            if self._r_at(first, xw, t) > 1e-12 * (1.0 + abs(q.at(xw, t))):
-                w[0] = Edge(xw, t, self.vu, "cliff", q.at(xw, t) / self.k)
-                return self._rebuild_cliff(w, t)
-            return False
-        w[0] = Edge(xw, t, 0.0, "far wall", h_new.at(xw, t))
-        self._prepend(w, t, h_new, tol)
-        return True
-
-    def _prepend(self, w, t, h_new: Lin, tol) -> None:
-        xe = w[0].x(t)
-        first = w[1][0]
-        if first.h.same_as(h_new, xe, t, tol):
-            return
-        w[1].insert(0, Segment(h_new, first.q))
-        w[2].insert(0, Node(xe, t, self.vu, "h"))
-
-    # -------------------------------------------------------------- the foot
-    def _static_points(self, static, regions, a: float, b: float, t: float):
-        """(x, h) of the static pile on [a, b], frozen pieces included, sorted."""
-        pieces = []
-        for reg in regions:
-            for e in (reg.lower, reg.upper):
-                piece = e.frozen(t) if e is not None else None
-                if piece is not None:
-                    pieces.append(piece)
-        # (x, rank, h): where two sources give a point, a piece being frozen right
-        # now wins over a stale node of the pile (the bed at a silo's far wall).
-        pts = []
-        for x, h in zip(static.x, static.h, strict=True):
-            if a < x < b and not any(p[0] < x < p[2] for p in pieces):
-                pts.append((x, 2, h))
-        for p in pieces:
-            for x, h in ((p[0], p[1]), (p[2], p[3])):
-                if a <= x <= b:
-                    pts.append((x, 0, h))
-        for x in (a, b):
-            if np.isfinite(x):
-                pts.append((x, 1, self._static_value(static, regions, x, t)))
-        pts.sort()
-        out = []
-        for x, _, h in pts:
-            if not out or x > out[-1][0]:
-                out.append((x, h))
-        return out
-
-    def _static_foot(self, static, regions, t, below: float) -> float | None:
-        pts = self._static_points(static, regions, -np.inf, below, t)
-        for i, (x, h) in enumerate(pts):
-            if h > 1e-14:
-                return pts[i - 1][0] if i > 0 else x
-        return None
-
-    def _edge_is_foot(self, static, regions, t) -> bool:
-        if not regions:
-            return False
-        xe = regions[0].lower.x(t)
-        foot = self._static_foot(static, regions, t, xe)
-        return foot is None or foot >= xe - 1e-12 * self.scale_x
-
-    def _foot(self, t, static, regions) -> float:
-        if not regions:
-            foot = self._static_foot(static, regions, t, 0.0)
-            return 0.0 if foot is None else foot
-        xe = regions[0].lower.x(t)
-        foot = self._static_foot(static, regions, t, xe)
-        return xe if foot is None else min(foot, xe)
-
-    def _foot_speed(self, static, regions, t) -> float:
-        if not regions:
-            return 0.0
-        return regions[0].lower.speed if self._edge_is_foot(static, regions, t) else 0.0
-
-    # ---------------------------------------------------------------- output
-    def _snapshot_at(self, t: float) -> _Snapshot:
-        i = max(bisect.bisect_right(self.starts, t) - 1, 0)
-        return self.snapshots[i]
-
-    def front(self, t: float) -> float:
-        """Foot of the pile at time t [L]."""
-        s = self._snapshot_at(t)
-        return self._foot(t, s.static, s.regions)
-
-    def state(self, t: float) -> tuple[PiecewiseLinear, PiecewiseLinear]:
-        """The exact (r, h) at time t as piecewise-linear profiles.
-
-        r jumps at a jump front, behind an eroding tail and where a q node carries a
-        jump; h is continuous except for the step a silo's far wall sends uphill.
-        """
-        s = self._snapshot_at(t)
-        st, regions = s.static, s.regions
-        pts = []  # (x, r left, r right, h left, h right)
-        left = -np.inf
-        for reg in regions:
-            xl = reg.lower.x(t)
-            pts += [
-                (x, 0.0, 0.0, h, h)
-                for x, h in self._static_points(st, regions, left, xl, t)
-                if x < xl
-            ]
-            xu = 0.0 if reg.upper is None else reg.upper.x(t)
-            bounds = [xl] + [min(max(n.x(t), xl), xu) for n in reg.nodes] + [xu]
-            r_left = 0.0
-            h_left = None
-            for i, seg in enumerate(reg.segments):
-                a, b = bounds[i], max(bounds[i + 1], bounds[i])
-                ra = max(self._r_at(seg, a, t), 0.0)
-                h_a = seg.h.at(a, t)
-                if i == 0 and reg.lower.mode == "cliff":
-                    h_left = self._static_value(st, regions, a, t)
-                elif i == 0 and reg.lower.mode != "far wall":
-                    h_a = self._static_value(st, regions, a, t)
-                pts.append((a, r_left, ra, h_a if h_left is None else h_left, h_a))
-                r_left = max(self._r_at(seg, b, t), 0.0)
-                h_left = seg.h.at(b, t)
-            end_r = r_left if reg.upper is None else 0.0
-            pts.append((xu, r_left, end_r, h_left, h_left))
-            left = xu
-        if left < 0.0:
-            pts += [
-                (x, 0.0, 0.0, h, h)
-                for x, h in self._static_points(st, regions, left, 0.0, t)
-                if x > left
-            ]
-        if not pts:
-            h0 = st.value(0.0)
-            pts = [(0.0, 0.0, 0.0, h0, h0)]
-        merged = [list(pts[0])]
-        for p in pts[1:]:
-            if p[0] == merged[-1][0]:
-                merged[-1][2] = p[2]
-                merged[-1][4] = p[4]
-            else:
-                merged.append(list(p))
-        xs, rs, hs = [], [], []
-        scale_r = max(1e-300, max(abs(p[2]) for p in merged))
-        scale_h = max(1e-300, max(abs(p[4]) for p in merged))
-        for x, rl, rr, hl, hr in merged:
-            if abs(rl - rr) > 1e-12 * scale_r or abs(hl - hr) > 1e-12 * scale_h:
-                xs += [x, x]
-                rs += [rl, rr]
-                hs += [hl, hr]
-            else:
-                xs.append(x)
-                rs.append(rr)
-                hs.append(hr)
-        return PiecewiseLinear(xs, rs), PiecewiseLinear(xs, hs)
-
-
-def _quadratic_roots(a: float, b: float, c: float) -> list[float]:
-    """Real roots of a x^2 + b x + c = 0, stable, degenerate cases included."""
-    scale = max(abs(a), abs(b), abs(c), 1e-300)
-    if abs(a) <= 1e-14 * scale:
-        if abs(b) <= 1e-14 * scale:
-            return []
-        return [-c / b]
-    disc = b * b - 4 * a * c
-    if disc < 0:
-        if disc > -1e-12 * b * b:
-            disc = 0.0
-        else:
-            return []
-    sq = math.sqrt(disc)
-    qq = -0.5 * (b + math.copysign(sq, b))
-    roots = [qq / a]
-    if qq != 0:
-        roots.append(c / qq)
-    else:
-        roots.append(0.0)
-    return roots
 
 
 def _paper_case(problem: Problem) -> str | None:

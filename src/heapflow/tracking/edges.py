@@ -1,0 +1,244 @@
+"""Front conditions of the exact solver: how each edge of a rolling region moves.
+
+The rules are derived in ``docs/method.md`` (the edge, several regions) and
+``docs/beyond.md`` section 5 (the far wall and the cliff). :class:`EdgeRules` is a
+mixin of :class:`heapflow.tracking.solver.ExactRun`: it reads the run's material
+(``v``, ``vu``, ``th``, ``k``), its far wall and its event log. Core module: NumPy only.
+"""
+
+from __future__ import annotations
+
+import math
+
+from ..events import Event, EventKind
+from .state import Edge, Lin, Node, Segment, rolling_h
+
+__all__ = ["UNSUPPORTED", "EdgeRules"]
+
+UNSUPPORTED = "which the exact solver does not support yet (use method='grid')"
+
+
+class EdgeRules:
+    """Rebuilding the edges of a rolling region at an event."""
+
+    def _born_h(self, hs_value: float, hs_slope: float, x: float, t: float, c: float):
+        """The h piece born at an edge moving downhill at speed c [L/T].
+
+        h is continuous at the edge and obeys Eq. (e1) behind it, so
+        h_x = (v_u theta_f + c h_s') / (v_u + c); c = v behind a jump front (Eq. e3).
+        """
+        slope = (self.vu * self.th + c * hs_slope) / (self.vu + c)
+        return rolling_h(hs_value, slope, x, t, self.vu, self.th)
+
+    def _advancing_speed(self, q_x: float, hs: float) -> float | None:
+        """Speed c in (0, v] of a jumpless front with q slope q_x ahead of a static
+        slope hs, or None.
+
+        From (v - c) r_x = v_u (theta_f - h_x) at the front (r = 0 there), with
+        h_x = (v_u theta_f + c hs)/(v_u + c) and r_x = q_x - k h_x, one gets
+        A c^2 - (v A - B - v_u (theta_f - hs)) c - v B = 0, A = q_x - k hs,
+        B = v_u (q_x - k theta_f).
+        """
+        v, vu, th, k = self.v, self.vu, self.th, self.k
+        A = q_x - k * hs
+        B = vu * (q_x - k * th)
+        bq = -(v * A - B - vu * (th - hs))
+        cq = -v * B
+        roots = _quadratic_roots(A, bq, cq)
+        tol = 1e-12 * v
+        best = None
+        for c in roots:
+            if tol < c <= v * (1 + 1e-9):
+                c = min(c, v)
+                hx = (vu * th + c * hs) / (vu + c)
+                if q_x - k * hx > 1e-14 * (1.0 + abs(q_x)):
+                    best = c if best is None else max(best, c)
+        return best
+
+    def _start_speed(self, hs: float, dr0: float) -> float | None:
+        """Speed of a jumpless front leaving the wall when r0(0) = 0 and dr0/dt > 0."""
+        v, vu, th, k, a = self.v, self.vu, self.th, self.k, self.a
+        p = dr0 / v + a
+        e0 = vu * (p - k * th)
+        e1 = p + k * vu * (th - hs) / v - k * hs
+        roots = _quadratic_roots(-e1, v * e1 - e0 - vu * (th - hs), v * e0)
+        good = [c for c in roots if 0.0 < c <= v * (1 + 1e-12)]
+        return min(max(good), v) if good else None
+
+    def _rebuild_tail(self, w, t) -> Edge:
+        """The upper end of a region that no longer reaches the wall.
+
+        With r = 0 there, r_t + s r_x = 0 and r_t = v r_x + v_u (h_x - theta_f) give
+        s = -v - v_u (h_x - theta_f) / r_x; where the grains deposit (h_x < theta_f,
+        r_x < 0) the tail retreats downhill faster than v and both fields come from
+        inside the layer, so that speed is consistent. It freezes what it leaves with
+        the slope h_x + v_u (theta_f - h_x) / s.
+        """
+        up = w[3]
+        seg = w[1][-1]
+        xu = up.x(t)
+        hx = seg.h.sx
+        r_x = seg.q.sx - self.k * hx
+        jumping = up.mode == "tail jump" and self._r_at(seg, xu, t) > 1e-12 * (
+            1.0 + abs(seg.q.at(xu, t))
+        )
+        if hx > self.th * (1 + 1e-9) or jumping:
+            # Where the layer erodes, r grows along every characteristic that leaves
+            # the tail, while the static pile above feeds nothing: the last grain
+            # leaves at v and r jumps from 0 behind it, the jump changing at
+            # dr/dt = v_u (h_x - theta_f) along x + v t.
+            s = -self.v
+            freeze = hx + self.vu * (self.th - hx) / s
+            return Edge(xu, t, s, "tail jump", seg.h.at(xu, t), freeze)
+        if r_x >= -1e-14 * (1.0 + abs(seg.q.sx)):
+            raise ValueError(
+                f"method='exact': at t = {t!r}, x = {xu!r} the rolling layer ends "
+                "uphill with a flat r = 0 stretch, " + UNSUPPORTED
+            )
+        s = -self.v - self.vu * (hx - self.th) / r_x
+        freeze = hx + self.vu * (self.th - hx) / s
+        return Edge(xu, t, s, "tail", seg.h.at(xu, t), freeze)
+
+    def _rebuild_lower(self, w, t, static, below, tol) -> None:
+        xe = w[0].x(t)
+        if w[0].mode == "cliff" and self._rebuild_cliff(w, t):
+            return
+        pinned = self.x_wall is not None and xe == self.x_wall
+        if pinned and self._rebuild_far_wall(w, t, tol):
+            return
+        if not pinned and self._rebuild_moving(w, t, static, below, tol):
+            return
+        self._climb(w, t)
+
+    def _rebuild_moving(self, w, t, static, below, tol) -> bool:
+        """A jump or advancing lower edge, if the front conditions allow one."""
+        lo, segs = w[0], w[1]
+        xe = lo.x(t)
+        first = segs[0]
+        hv = self._static_value(static, below, xe, t)
+        hs = self._static_slope_left(static, below, xe, t)
+        jump = self._r_at(first, xe, t)
+        # A jump of r at the edge (the front's own, or one a q node brought down to
+        # it) travels with the grains at v.
+        q_scale = max(1.0, abs(first.q.at(xe, t)))
+        if jump > (1e-12 if lo.mode == "jump" else 1e-9) * q_scale:
+            w[0] = Edge(xe, t, -self.v, "jump", hv)
+            self._prepend(w, t, self._born_h(hv, hs, xe, t, self.v), tol)
+            return True
+        if hs > self.th * (1 + 1e-12):
+            # Ahead the pile is steeper than critical: no jumpless front can enter it
+            # ((v - c) r_x = v_u (theta_f - h_x) < 0 would need r_x < 0). The grains go
+            # over the brink as a jump front at speed v whose jump grows from zero at
+            # the rate v_u (h_x - theta_f) of the erosion it feeds.
+            w[0] = Edge(xe, t, -self.v, "jump", hv)
+            self._prepend(w, t, self._born_h(hv, hs, xe, t, self.v), tol)
+            return True
+        c = self._advancing_speed(first.q.sx, hs)
+        if c is not None:
+            w[0] = Edge(xe, t, -c, "advancing", hv)
+            self._prepend(w, t, self._born_h(hv, hs, xe, t, c), tol)
+            return True
+        return False
+
+    def _climb(self, w, t) -> None:
+        """No front can advance: the edge climbs, freezing what it leaves (or stays)."""
+        first = w[1][0]
+        xe = w[0].x(t)
+        r_x = first.q.sx - self.k * first.h.sx
+        if r_x <= 1e-14 * (1.0 + abs(first.q.sx)):
+            raise ValueError(
+                f"method='exact': at t = {t!r}, x = {xe!r} the rolling layer ends "
+                "downhill with a flat r = 0 stretch, " + UNSUPPORTED
+            )
+        speed = -self.v + self.vu * (self.th - first.h.sx) / r_x
+        if speed < -1e-9 * self.v:
+            raise ValueError(
+                f"method='exact': inconsistent front at t = {t!r}, x = {xe!r} "
+                f"(speed {speed!r}); please report this case"
+            )
+        h_here = first.h.at(xe, t)
+        if speed <= 1e-12 * self.v:
+            w[0] = Edge(xe, t, 0.0, "still", h_here)
+            return
+        # Behind an edge climbing at speed s the frozen slope is
+        # h_x + v_u (theta_f - h_x) / s (theta_f when s = v_u: the critical step
+        # of case (ii)).
+        frozen = first.h.sx + self.vu * (self.th - first.h.sx) / speed
+        w[0] = Edge(xe, t, speed, "receding", h_here, frozen)
+
+    def _rebuild_cliff(self, w, t) -> bool:
+        """A step of h climbing at v_u with static grains below it (a cliff facing
+        the flow); False once the jump of r at its foot is gone.
+
+        It starts where a jump of r reaches a far wall that the layer cannot fill
+        (``_rebuild_far_wall``). h jumps there by r/k and q is continuous, which is
+        the mass balance of a jump moving at v_u; the grains it leaves have the height
+        q(x_c(t), t)/k, so it freezes the slope (q_x + q_t / v_u) / k.
+        """
+        first = w[1][0]
+        xc = w[0].x(t)
+        q = first.q
+        if self._r_at(first, xc, t) <= 1e-12 * (1.0 + abs(q.at(xc, t))):
+            return False
+        freeze = (q.sx + q.st / self.vu) / self.k
+        w[0] = Edge(xc, t, self.vu, "cliff", q.at(xc, t) / self.k, freeze)
+        return True
+
+    def _rebuild_far_wall(self, w, t, tol) -> bool:
+        """The lower edge at the silo's far wall x = -L: no grains pass, r = 0.
+
+        q arrives from uphill, so r(-L, t) = 0 fixes h there: h(-L, t) = q(-L, t)/k,
+        hence h_t = q_t / k at the wall and, from h_t = v_u (theta_f - h_x),
+        h_x = theta_f - q_t / (k v_u). A jump J of r arriving at the wall becomes a
+        step J / k of h that climbs at v_u (``docs/beyond.md``, the silo).
+        """
+        xw = self.x_wall
+        first = w[1][0]
+        q = first.q
+        hx = self.th - q.st / (self.k * self.vu)
+        h_new = rolling_h(q.at(xw, t) / self.k, hx, xw, t, self.vu, self.th)
+        r_x = q.sx - self.k * hx
+        if w[0].speed < 0.0:
+            self.events.append(Event(t=t, x=xw, kind=EventKind.FRONT_REACHES_FAR_WALL))
+        if r_x < -1e-12 * (1.0 + abs(q.sx)):
+            # With that h, r would fall below zero uphill of the wall: the layer
+            # does not reach it. With r = 0 arriving, the edge simply climbs back
+            # (its speed -v + v_u (theta_f - h_x)/r_x is then >= 0); a jump cannot.
+            if self._r_at(first, xw, t) > 1e-12 * (1.0 + abs(q.at(xw, t))):
+                w[0] = Edge(xw, t, self.vu, "cliff", q.at(xw, t) / self.k)
+                return self._rebuild_cliff(w, t)
+            return False
+        w[0] = Edge(xw, t, 0.0, "far wall", h_new.at(xw, t))
+        self._prepend(w, t, h_new, tol)
+        return True
+
+    def _prepend(self, w, t, h_new: Lin, tol) -> None:
+        xe = w[0].x(t)
+        first = w[1][0]
+        if first.h.same_as(h_new, xe, t, tol):
+            return
+        w[1].insert(0, Segment(h_new, first.q))
+        w[2].insert(0, Node(xe, t, self.vu, "h"))
+
+
+def _quadratic_roots(a: float, b: float, c: float) -> list[float]:
+    """Real roots of a x^2 + b x + c = 0, stable, degenerate cases included."""
+    scale = max(abs(a), abs(b), abs(c), 1e-300)
+    if abs(a) <= 1e-14 * scale:
+        if abs(b) <= 1e-14 * scale:
+            return []
+        return [-c / b]
+    disc = b * b - 4 * a * c
+    if disc < 0:
+        if disc > -1e-12 * b * b:
+            disc = 0.0
+        else:
+            return []
+    sq = math.sqrt(disc)
+    qq = -0.5 * (b + math.copysign(sq, b))
+    roots = [qq / a]
+    if qq != 0:
+        roots.append(c / qq)
+    else:
+        roots.append(0.0)
+    return roots

@@ -553,3 +553,36 @@ def test_rolling_table_validation():
         hf.TablePile(x=(-1.0, 0.0), h=(0.0, 0.2), r=(0.0, -0.1))
     # All zero is no layer at all.
     assert hf.TablePile(x=(-1.0, 0.0), h=(0.0, 0.2), r=(0.0, 0.0)).r is None
+
+
+def test_random_piles_with_a_layer_rolling_at_t0():
+    """Harsh random piles with random initial r (40% of nodes dry), 30% in a silo:
+    grains conserved, r >= 0, refusals named. Measured 284 of 300 on the docs'
+    family; here at least 90% of 100 must run."""
+    rng = np.random.default_rng(11)
+    ran, refused = 0, []
+    for _ in range(100):
+        base = _harsh_problem(rng)
+        x, h = base.initial.x, base.initial.h
+        r = rng.uniform(0.0, 0.15, len(x))
+        r[rng.random(len(x)) < 0.4] = 0.0
+        far = -x[0] + 0.5 if rng.random() < 0.3 else None
+        prob = problem(base.material, base.inflow, hf.TablePile(x=x, h=h, r=tuple(r)))
+        prob = hf.Problem(
+            material=prob.material,
+            inflow=prob.inflow,
+            initial=prob.initial,
+            model=hf.Model(far_wall=far),
+        )
+        try:
+            run = run_exact(prob, 8.0)
+        except ValueError as exc:
+            assert any(u in str(exc) for u in UNSUPPORTED), str(exc)
+            refused.append(str(exc))
+            continue
+        ran += 1
+        for t in np.linspace(0.0, 8.0, 9):
+            expected = prob.initial_mass() + float(prob.poured(t))
+            assert abs(_total(run, t) - expected) <= 1e-11 * max(expected, 1.0)
+            assert np.all(run.state(float(t))[0].y >= 0.0)
+    assert ran >= 90, refused

@@ -125,11 +125,16 @@ class EdgeRules:
             w[0] = Edge(xe, t, -self.v, "jump", hv)
             self._prepend(w, t, self._born_h(hv, hs, xe, t, self.v), tol)
             return True
-        if hs > self.th * (1 + 1e-12):
+        r_x = first.q.sx - self.k * first.h.sx
+        climbs = r_x > 0.0 and self.vu * (self.th - first.h.sx) >= self.v * r_x
+        if hs > self.th * (1 + 1e-12) and not climbs:
             # Ahead the pile is steeper than critical: no jumpless front can enter it
             # ((v - c) r_x = v_u (theta_f - h_x) < 0 would need r_x < 0). The grains go
             # over the brink as a jump front at speed v whose jump grows from zero at
-            # the rate v_u (h_x - theta_f) of the erosion it feeds.
+            # the rate v_u (h_x - theta_f) of the erosion it feeds. Unless the layer
+            # dries up from its lower end (the edge then climbs at
+            # -v + v_u (theta_f - h_x)/r_x >= 0, see _climb): then no grain reaches
+            # the brink.
             w[0] = Edge(xe, t, -self.v, "jump", hv)
             self._prepend(w, t, self._born_h(hv, hs, xe, t, self.v), tol)
             return True

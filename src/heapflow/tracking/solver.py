@@ -42,6 +42,11 @@ from .view import Snapshot, StateView
 
 __all__ = ["ExactRun", "run_exact", "solve_exact"]
 
+#: Breaks one rolling region may hold. The paper's cases need a handful and random
+#: 6-piece piles a few dozen; beyond this the breaks are multiplying (a cascade that
+#: would otherwise crawl on to max_events).
+MAX_NODES = 500
+
 
 class ExactRun(EdgeRules, StateView):
     """The exact evolution: snapshots between events, the event log, the front."""
@@ -149,6 +154,24 @@ class ExactRun(EdgeRules, StateView):
                     f"before t = {t!r}; raise max_events or shorten t_end"
                 )
             self._record(t, static, regions)
+            # A cascade: hundreds of events in a vanishing time (nodes multiplying
+            # at one point) would otherwise run on to max_events, slowly.
+            window = 400
+            if len(self.starts) > window and t - self.starts[-window] <= 1e-9 * (
+                1.0 + t
+            ):
+                span = t - self.starts[-window]
+                raise ValueError(
+                    f"method='exact': {window} events within {span!r} of t = {t!r} "
+                    "(a cascade of breaks at one point), " + UNSUPPORTED
+                )
+            many = max((len(reg.nodes) for reg in regions), default=0)
+            if many > MAX_NODES:
+                raise ValueError(
+                    f"method='exact': a rolling layer holds {many} breaks at t = {t!r} "
+                    f"(more than {MAX_NODES}: breaks multiplying, as seen where r0 "
+                    "ramps up from zero over a short layer), " + UNSUPPORTED
+                )
             t_next, what = self._next_event(t, static, regions)
             if t_next >= self.t_end:
                 break
@@ -204,6 +227,15 @@ class ExactRun(EdgeRules, StateView):
             lower = Edge(xs[i], t, 0.0, "jump" if rs[i] > 0.0 else "advancing", hs[i])
             at_wall = k == n - 1 and rs[k] > 0.0
             upper = None if at_wall else Edge(xs[k], t, 0.0, "tail", hs[k])
+            r0, dr0 = self._inflow_piece(t)
+            if (
+                at_wall
+                and r0 <= self.r_tiny
+                and (dr0 <= 0.0 or segs[-1].h.sx < self.th * (1 - 1e-12))
+            ):
+                # Nothing poured: the layer lets go of the wall at once (as in
+                # _handle), the last grains leaving it at v.
+                upper = Edge(0.0, t, 0.0, "tail jump", hs[k])
             work.append([lower, segs, nds, upper])
             i = k
         if not work:
@@ -676,6 +708,15 @@ class ExactRun(EdgeRules, StateView):
             )
             if not dry or b <= a or seg.q.st - self.k * seg.h.st >= 0.0:
                 continue
+            for j, x in ((i - 1, a), (i + 1, b)):
+                if 0 <= j < len(segs) and abs(segs[j].h.at(x, t) - seg.h.at(x, t)) > (
+                    1e-9 * (1.0 + abs(seg.h.at(x, t)))
+                ):
+                    raise ValueError(
+                        f"method='exact': at t = {t!r}, x = {x!r} an edge of the "
+                        "rolling layer meets the step of h sent uphill from the far "
+                        "wall, " + UNSUPPORTED
+                    )
             self.events.append(Event(t=t, x=a, kind=EventKind.ROLLING_CLOSES))
             piece = (a, seg.h.at(a, t), b, seg.h.at(b, t))
             parts = []
@@ -726,6 +767,13 @@ class ExactRun(EdgeRules, StateView):
                 and self._r_at(segs[i], mid_l, t) > 1e-8 * scale
                 and self._r_at(segs[j + 1], mid_r, t) > 1e-8 * scale
             ):
+                h_l, h_r = segs[i].h.at(x, t), segs[j + 1].h.at(x, t)
+                if abs(h_l - h_r) > 1e-9 * (1.0 + abs(h_l)):
+                    raise ValueError(
+                        f"method='exact': at t = {t!r}, x = {x!r} an edge of the "
+                        "rolling layer meets the step of h sent uphill from the far "
+                        "wall, " + UNSUPPORTED
+                    )
                 # Where r jumps at the node, the side that is not dry keeps its
                 # jump: a tail or a front that moves with it at v.
                 self.events.append(Event(t=t, x=x, kind=EventKind.ROLLING_CLOSES))

@@ -441,7 +441,7 @@ def _harsh_problem(rng):
 def test_a_harsh_random_family_runs_through():
     """300 random piles (1-6 pieces up to 2.4 theta_f) under random table inflows
     with pauses: grains conserved, r >= 0, and at most 2% refused, each refusal one
-    of the named unsupported cases. Measured: 299 of 300 for each of two seeds."""
+    of the named unsupported cases. Measured: 300 of 300 for each of two seeds."""
     rng = np.random.default_rng(1)
     refused = []
     for _ in range(300):
@@ -557,7 +557,7 @@ def test_rolling_table_validation():
 
 def test_random_piles_with_a_layer_rolling_at_t0():
     """Harsh random piles with random initial r (40% of nodes dry), 30% in a silo:
-    grains conserved, r >= 0, refusals named. Measured 284 of 300 on the docs'
+    grains conserved, r >= 0, refusals named. Measured 293 of 300 on the docs'
     family; here at least 90% of 100 must run."""
     rng = np.random.default_rng(11)
     ran, refused = 0, []
@@ -586,3 +586,37 @@ def test_random_piles_with_a_layer_rolling_at_t0():
             assert abs(_total(run, t) - expected) <= 1e-11 * max(expected, 1.0)
             assert np.all(run.state(float(t))[0].y >= 0.0)
     assert ran >= 90, refused
+
+
+def test_a_layer_that_runs_dry_where_the_part_below_erodes():
+    """r reaches zero at an h node whose downhill side erodes: the part below gets an
+    eroding tail and the part above jumps over its steep frozen slope, both at v at
+    the same point (one jump of r). Refused before; the grid converges to it (before
+    the split at t = 5.48 at first order, after it like sqrt(dx), as across any jump
+    of r the grid smears: measured 0.99, then 0.50 on these dx and 0.62 down to
+    dx = 0.00125, the error still falling)."""
+    prob = problem(
+        hf.Material(v_u=1 / 0.3),
+        hf.TableInflow(
+            t=(0.0, 2.789841452453421, 5.211073835203672, 5.506226388039487),
+            r0=(0.10446295074413202, 0.2432308592375739, 0.04119013832272643, 0.0),
+        ),
+        hf.TablePile(
+            x=(-4.042574944240731, -3.2226800817339436, -2.6091751409612836,
+               -2.1172238059813226, -1.3916721697153296, -0.428083986765156, 0.0),
+            h=(0.0, 0.08198948625067876, 0.4500924507142746, 0.646872984706259,
+               0.646872984706259, 1.0323082578863283, 1.1393292545776172),
+        ),
+    )  # fmt: skip
+    run = run_exact(prob, 6.0)
+    assert EventKind.ROLLING_CLOSES in [e.kind for e in run.events if 5.4 < e.t < 5.5]
+    for t in np.linspace(0.0, 6.0, 61):
+        assert _total(run, t) == pytest.approx(
+            prob.initial_mass() + float(prob.poured(t)), rel=1e-12
+        )
+        assert np.all(run.state(float(t))[0].y >= 0.0)
+    dxs = (0.01, 0.005, 0.0025)
+    before, order_before = grid_l1_h_against(run.state(5.0)[1], prob, 5.0, dxs)
+    after, order_after = grid_l1_h_against(run.state(6.0)[1], prob, 6.0, dxs)
+    print("before", before, order_before, "after", after, order_after)
+    assert order_before >= 0.85 and order_after >= 0.4, (before, after)

@@ -107,7 +107,7 @@ def test_random_silos():
             r, _ = run.state(float(t))
             assert np.all(r.y >= 0.0) and r.x[0] >= -big_l * (1 + 1e-12)
     print(f"{ran} of 150 ran; refused: {sorted(set(e[:60] for e in refused))}")
-    assert ran >= 142, refused  # measured 146 (the 300-case family of the docs: 295)
+    assert ran >= 142, refused  # measured 147 (the 300-case family of the docs: 297)
 
 
 def test_pile_beyond_the_far_wall_is_refused():

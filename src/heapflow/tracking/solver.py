@@ -13,9 +13,10 @@ profiles) in :mod:`heapflow.tracking.view`. This module is the march.
 Supported: any number of rolling regions over any static pile (the pile may be
 steeper than critical: erosion), regions that split where the layer runs dry while
 depositing, tails over eroding layers (a jump at v), the inflow stopping, touching
-zero and starting again. Unsupported situations raise a ValueError that names them:
-a rolling layer that runs dry at an interior point while eroding, a layer that ends
-in a flat r = 0 stretch, a pile with a vertical step.
+zero and starting again, a layer rolling at t = 0, a silo's far wall. Unsupported
+situations raise a ValueError that names them: a layer that ends in a flat r = 0
+stretch, a pile with a vertical step, an edge meeting the h step a far wall sends
+uphill.
 """
 
 from __future__ import annotations
@@ -368,20 +369,17 @@ class ExactRun(EdgeRules, StateView):
             r_sides = [self._r_at(seg, n.x(t), t) for seg, n in sides]
             r_floor = 1e-12 * max([abs(r) for r in r_sides] + [1e-300])
             for (seg, n), r in zip(sides, r_sides, strict=True):
-                x = n.x(t)
                 dr = self._dr_along(seg, n.speed)
                 # r already at round-off zero is not a new event (a flat stretch, or
                 # a split handled at this very instant).
+                # (Where the side below erodes, the split leaves an eroding tail and
+                # a lower edge that jumps over the tail's steep frozen slope, both
+                # moving at v at the same point: together they are a jump of r
+                # moving with the grains, which is what the equations give there.)
                 if dr < 0.0 and r > r_floor:
                     tz = t + r / -dr
                     if tz < best * (1 - 1e-12):
                         best, what = tz, None
-                        if seg.h.sx > self.th * (1 + 1e-9):
-                            what = (
-                                "method='exact': the rolling layer runs dry inside the "
-                                f"pile at t = {tz!r}, x = {x + n.speed * (tz - t)!r} "
-                                "where it erodes (h_x > theta_f), " + UNSUPPORTED
-                            )
         # Two regions meeting (the upper end of one, the lower edge of the next). Tails
         # move downhill at v or faster and lower edges at v or slower, so this is a
         # safety net that should never fire.

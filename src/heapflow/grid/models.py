@@ -20,7 +20,6 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from typing import Any
 
 import numpy as np
 
@@ -35,10 +34,10 @@ from .solver import (
     _centres,
     _check_positive,
     _check_times,
-    _events,
     _inflow_means,
     _initial_extent,
     _rolling_means,
+    assemble_solution,
     char_substeps,
     pad_outputs,
 )
@@ -338,46 +337,33 @@ def solve_models(
     total = (R + H) @ wc[:-1] * scale
     poured_out = mass0 + np.array([b for _, b in out_n])
     front = np.array([front_of(R[j], H[j]) for j in range(t_out.size)])
-    diagnostics = {
-        "wall_height": wall_extrapolate(H),
-        "total": total,
-        "poured": poured_out,
-        "mass_defect": total - poured_out,
-    }
-    events = _events(np.array(rec_t), np.array(rec_front), np.array(rec_wall))
-    options: dict[str, Any] = {
-        "dx": dx,
-        "scheme": scheme,
-        "cfl": cfl,
-        "n_record": n_record,
-        "backend": backend,
-        "inflow": "problem" if inflow is None else "callable",
-        "model": repr(model),
-    }
-    stats = {
-        "steps": total_steps,
-        "cells": n_final,
-        "cell_updates": int(total_steps) * n_final,
-        "cpu_time": cpu,
-        "wall_time": wall_s,
-        "grown": grown,
-        "dt_max": dt_full if scheme == "characteristic" else float("nan"),
-        "record_t": np.array(rec_t),
-        "record_front": np.array(rec_front),
-        "record_wall": np.array(rec_wall),
-    }
-    return Solution(
-        t=t_out,
+    return assemble_solution(
+        problem,
         x=x,
-        r=R,
-        h=H,
+        t_out=t_out,
+        R=R,
+        H=H,
         front=front,
-        events=events,
-        diagnostics=diagnostics,
-        problem=problem,
-        method="grid",
-        options=options,
-        status=0,
+        total=total,
+        poured=poured_out,
+        records=(rec_t, rec_front, rec_wall),
+        options={
+            "dx": dx,
+            "scheme": scheme,
+            "cfl": cfl,
+            "n_record": n_record,
+            "backend": backend,
+            "inflow": "problem" if inflow is None else "callable",
+            "model": repr(model),
+        },
+        stats={
+            "steps": total_steps,
+            "cells": n_final,
+            "cell_updates": int(total_steps) * n_final,
+            "cpu_time": cpu,
+            "wall_time": wall_s,
+            "grown": grown,
+            "dt_max": dt_full if scheme == "characteristic" else float("nan"),
+        },
         message=f"grid solver ({scheme}, {model!r}) reached t_end = {t_end!r}",
-        stats=stats,
     )

@@ -12,7 +12,6 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from typing import Any
 
 import numpy as np
 
@@ -410,47 +409,71 @@ def solve_grid(
     total = (R + H).sum(axis=1) * dx
     poured_out = mass0 + np.array([b for _, b in out_n])
     front = np.array([foot(x, R[j] + H[j]) for j in range(t_out.size)])
-    diagnostics = {
-        "wall_height": wall_extrapolate(H),
-        "total": total,
-        "poured": poured_out,
-        "mass_defect": total - poured_out,
-    }
-    events = _events(np.array(rec_t), np.array(rec_front), np.array(rec_wall))
-    options: dict[str, Any] = {
-        "dx": dx,
-        "scheme": scheme,
-        "cfl": cfl,
-        "n_record": n_record,
-        "backend": backend,
-        "inflow": "problem" if inflow is None else "callable",
-    }
-    stats = {
-        "steps": total_steps,
-        "cells": n_final,
-        "cell_updates": int(total_steps) * n_final,
-        "cpu_time": cpu,
-        "wall_time": wall_s,
-        "grown": grown,
-        "dt_max": dt_max,
-        "record_t": np.array(rec_t),
-        "record_front": np.array(rec_front),
-        "record_wall": np.array(rec_wall),
-    }
+    return assemble_solution(
+        problem,
+        x=x,
+        t_out=t_out,
+        R=R,
+        H=H,
+        front=front,
+        total=total,
+        poured=poured_out,
+        records=(rec_t, rec_front, rec_wall),
+        options={
+            "dx": dx,
+            "scheme": scheme,
+            "cfl": cfl,
+            "n_record": n_record,
+            "backend": backend,
+            "inflow": "problem" if inflow is None else "callable",
+        },
+        stats={
+            "steps": total_steps,
+            "cells": n_final,
+            "cell_updates": int(total_steps) * n_final,
+            "cpu_time": cpu,
+            "wall_time": wall_s,
+            "grown": grown,
+            "dt_max": dt_max,
+        },
+        message=f"grid solver ({scheme}) reached t_end = {t_end!r}",
+    )
+
+
+def assemble_solution(
+    problem, *, x, t_out, R, H, front, total, poured, records, options, stats, message
+) -> Solution:
+    """The grid drivers' :class:`Solution`: outputs, diagnostics, events, stats.
+
+    ``total`` and ``poured`` are the grains [L^2] (area-weighted volumes for the
+    cone) at the output times; ``records`` the recorded (t, foot, wall height) that
+    the events are detected from.
+    """
+    rec_t, rec_front, rec_wall = (np.array(a) for a in records)
     return Solution(
         t=t_out,
         x=x,
         r=R,
         h=H,
         front=front,
-        events=events,
-        diagnostics=diagnostics,
+        events=_events(rec_t, rec_front, rec_wall),
+        diagnostics={
+            "wall_height": wall_extrapolate(H),
+            "total": total,
+            "poured": poured,
+            "mass_defect": total - poured,
+        },
         problem=problem,
         method="grid",
         options=options,
         status=0,
-        message=f"grid solver ({scheme}) reached t_end = {t_end!r}",
-        stats=stats,
+        message=message,
+        stats={
+            **stats,
+            "record_t": rec_t,
+            "record_front": rec_front,
+            "record_wall": rec_wall,
+        },
     )
 
 

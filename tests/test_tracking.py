@@ -438,6 +438,26 @@ def _harsh_problem(rng):
     return problem(material, inflow, hf.TablePile(x=tuple(xs), h=tuple(0.5 * hs)))
 
 
+def _run_checked(prob, t_end, refused):
+    """The exact run, or None with its refusal (which must be a named one) appended
+    to ``refused``; grains conserved to 1e-11 and r >= 0 (inside a far wall) at 11
+    times."""
+    try:
+        run = run_exact(prob, t_end)
+    except ValueError as exc:
+        assert any(u in str(exc) for u in UNSUPPORTED), str(exc)
+        refused.append(str(exc))
+        return None
+    for t in np.linspace(0.0, t_end, 11):
+        expected = prob.initial_mass() + float(prob.poured(t))
+        assert abs(_total(run, t) - expected) <= 1e-11 * max(expected, 1.0)
+        r, _ = run.state(float(t))
+        assert np.all(r.y >= 0.0)
+        if run.x_wall is not None:
+            assert r.x[0] >= run.x_wall * (1 + 1e-12)
+    return run
+
+
 def test_a_harsh_random_family_runs_through():
     """300 random piles (1-6 pieces up to 2.4 theta_f) under random table inflows
     with pauses: grains conserved, r >= 0, and at most 2% refused, each refusal one
@@ -445,17 +465,7 @@ def test_a_harsh_random_family_runs_through():
     rng = np.random.default_rng(1)
     refused = []
     for _ in range(300):
-        prob = _harsh_problem(rng)
-        try:
-            run = run_exact(prob, 10.0)
-        except ValueError as exc:
-            assert any(u in str(exc) for u in UNSUPPORTED), str(exc)
-            refused.append(str(exc))
-            continue
-        for t in np.linspace(0.0, 10.0, 11):
-            expected = prob.initial_mass() + float(prob.poured(t))
-            assert abs(_total(run, t) - expected) <= 1e-11 * max(expected, 1.0)
-            assert np.all(run.state(float(t))[0].y >= 0.0)
+        _run_checked(_harsh_problem(rng), 10.0, refused)
     assert len(refused) <= 6, refused
 
 
@@ -567,24 +577,13 @@ def test_random_piles_with_a_layer_rolling_at_t0():
         r = rng.uniform(0.0, 0.15, len(x))
         r[rng.random(len(x)) < 0.4] = 0.0
         far = -x[0] + 0.5 if rng.random() < 0.3 else None
-        prob = problem(base.material, base.inflow, hf.TablePile(x=x, h=h, r=tuple(r)))
         prob = hf.Problem(
-            material=prob.material,
-            inflow=prob.inflow,
-            initial=prob.initial,
+            material=base.material,
+            inflow=base.inflow,
+            initial=hf.TablePile(x=x, h=h, r=tuple(r)),
             model=hf.Model(far_wall=far),
         )
-        try:
-            run = run_exact(prob, 8.0)
-        except ValueError as exc:
-            assert any(u in str(exc) for u in UNSUPPORTED), str(exc)
-            refused.append(str(exc))
-            continue
-        ran += 1
-        for t in np.linspace(0.0, 8.0, 9):
-            expected = prob.initial_mass() + float(prob.poured(t))
-            assert abs(_total(run, t) - expected) <= 1e-11 * max(expected, 1.0)
-            assert np.all(run.state(float(t))[0].y >= 0.0)
+        ran += _run_checked(prob, 8.0, refused) is not None
     assert ran >= 90, refused
 
 

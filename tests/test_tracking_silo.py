@@ -10,7 +10,7 @@ import heapflow as hf
 from exact_checks import assert_pde_holds, grid_l1_h_against
 from heapflow import EventKind, beyond
 from heapflow.tracking import run_exact
-from test_tracking import UNSUPPORTED, Dense, _harsh_problem, _total
+from test_tracking import Dense, _harsh_problem, _run_checked, _total
 
 R0 = 0.1
 
@@ -94,18 +94,7 @@ def test_random_silos():
             initial=base.initial,
             model=hf.Model(far_wall=big_l),
         )
-        try:
-            run = run_exact(prob, 10.0)
-        except ValueError as exc:
-            assert any(u in str(exc) for u in UNSUPPORTED), str(exc)
-            refused.append(str(exc))
-            continue
-        ran += 1
-        for t in np.linspace(0.0, 10.0, 11):
-            expected = prob.initial_mass() + float(prob.poured(t))
-            assert abs(_total(run, t) - expected) <= 1e-11 * max(expected, 1.0)
-            r, _ = run.state(float(t))
-            assert np.all(r.y >= 0.0) and r.x[0] >= -big_l * (1 + 1e-12)
+        ran += _run_checked(prob, 10.0, refused) is not None
     print(f"{ran} of 150 ran; refused: {sorted(set(e[:60] for e in refused))}")
     assert ran >= 142, refused  # measured 147 (the 300-case family of the docs: 297)
 

@@ -86,3 +86,58 @@ def test_run_replaces_an_old_output_dir(tmp_path):
     assert main(args) == 0
     assert not (out / "stale.txt").exists()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]
+
+
+def _run_args(config: Path, out: str) -> list[str]:
+    return ["run", str(config), "--out", out, "--no-progress"]
+
+
+@needs_grid
+def test_run_never_replaces_a_directory_of_the_users(tmp_path, capsys):
+    proj = tmp_path / "proj"
+    proj.mkdir()
+    config = proj / "my.toml"
+    config.write_text(EXAMPLES[0].read_text())
+    (proj / "notes.txt").write_text("precious")
+    assert main(_run_args(config, str(proj))) == 2
+    err = capsys.readouterr().err
+    assert "Traceback" not in err
+    assert str(proj) in err and "notes.txt" in err and "new or empty" in err
+    assert sorted(p.name for p in proj.iterdir()) == ["my.toml", "notes.txt"]
+    assert (proj / "notes.txt").read_text() == "precious"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["proj"]
+
+
+@needs_grid
+def test_run_refuses_the_working_directory_and_its_parents(
+    tmp_path, monkeypatch, capsys
+):
+    work = tmp_path / "work"
+    work.mkdir()
+    monkeypatch.chdir(work)
+    for out in (".", "..", str(work), ""):
+        assert main(_run_args(EXAMPLES[0], out)) == 2, out
+        err = capsys.readouterr().err
+        assert "Traceback" not in err and "--out" in err, out
+    assert list(work.iterdir()) == []
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["work"]
+
+
+@needs_grid
+def test_run_into_an_empty_directory_and_again(tmp_path):
+    out = tmp_path / "empty"
+    out.mkdir()
+    args = [*_run_args(EXAMPLES[0], str(out)), "--set", "solver.dx=0.02"]
+    args += ["--set", "output.n_eval=11"]
+    assert main(args) == 0
+    assert (out / "config.toml").exists()
+    assert main(args) == 0  # its own output: replaced
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["empty"]
+
+
+@pytest.mark.skipif(not Path("/proc/self").exists(), reason="needs Linux /proc")
+def test_run_names_an_output_parent_it_cannot_write_in(capsys):
+    assert main(_run_args(EXAMPLES[0], "/proc/heapflow-out")) == 2
+    err = capsys.readouterr().err
+    assert "Traceback" not in err
+    assert "/proc/heapflow-out" in err and "cannot write" in err

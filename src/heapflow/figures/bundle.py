@@ -19,7 +19,14 @@ from pathlib import Path
 from .. import exact
 from .data import PAPER, PaperParams
 
-__all__ = ["CAPTIONS", "FORMATS", "check_out_dir", "replace_dir", "write_paper"]
+__all__ = [
+    "CAPTIONS",
+    "FORMATS",
+    "MARKER",
+    "check_out_dir",
+    "replace_dir",
+    "write_paper",
+]
 
 FORMATS = ("png", "pdf", "svg")
 
@@ -89,27 +96,72 @@ GRID_NOTE = (
 )
 
 
+#: Written into every directory that ``heapflow paper`` and ``heapflow run`` make. An
+#: existing ``--out`` is replaced only when it carries this file (or is empty), so a
+#: rerun refreshes its own outputs but never deletes a directory of the user's.
+MARKER = ".heapflow-output"
+
+
 def check_out_dir(out: str | Path) -> Path:
     """Validate an output directory before anything is written.
 
-    It may not exist yet (its parent must then be a writable directory) or be a
-    directory. Raises ValueError with one line otherwise.
+    It may not exist yet (its parent must then be a writable directory), or be an
+    empty directory, or be a directory that heapflow wrote before (it holds
+    :data:`MARKER`); that one is replaced by the new outputs. Anything else (a
+    directory with the user's own files, the working directory or one of its
+    parents) is refused: replacing it would delete those files. Raises ValueError
+    with one line.
     """
+    if str(out).strip() == "":
+        raise ValueError("--out '': give the name of an output directory")
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise ValueError(f"--out {str(out)!r} exists and is not a directory")
-    parent = out.absolute().parent
+    resolved = out.resolve()
+    cwd = Path.cwd().resolve()
+    if resolved == cwd or resolved in cwd.parents:
+        raise ValueError(
+            f"--out {str(out)!r} is the working directory or one of its parents; "
+            "heapflow replaces its output directory as a whole, so give a new or "
+            "empty directory (or one heapflow wrote before)"
+        )
+    if out.is_dir() and not (out / MARKER).exists():
+        entries = sorted(p.name for p in out.iterdir())
+        if entries:
+            shown = ", ".join(entries[:4]) + (", ..." if len(entries) > 4 else "")
+            raise ValueError(
+                f"--out {str(out)!r} holds files heapflow did not write ({shown}); "
+                "heapflow replaces its output directory as a whole, so give a new "
+                "or empty directory (or one heapflow wrote before)"
+            )
+    parent = resolved.parent
     if not parent.is_dir():
         raise ValueError(
             f"--out {str(out)!r}: the parent {str(parent)!r} is not a directory"
         )
-    if not os.access(parent, os.W_OK | os.X_OK):
-        raise ValueError(f"--out {str(out)!r}: {str(parent)!r} is not writable")
+    # os.access says yes to root on read-only and virtual file systems (/proc,
+    # /sys): make (and remove) the temporary directory the outputs will be built in.
+    try:
+        probe = tempfile.mkdtemp(prefix=f".{resolved.name}.probe-", dir=parent)
+        os.rmdir(probe)
+    except OSError as exc:
+        raise ValueError(
+            f"--out {str(out)!r}: cannot write in {str(parent)!r} "
+            f"({exc.strerror or exc})"
+        ) from None
     return out
 
 
 def replace_dir(tmp: Path, out: Path) -> None:
-    """Move the finished ``tmp`` to ``out``, replacing an older ``out``."""
+    """Move the finished ``tmp`` to ``out``, replacing an older ``out``.
+
+    ``out`` has passed :func:`check_out_dir`: it is new, empty, or heapflow's own.
+    """
+    (tmp / MARKER).write_text(
+        "Written by heapflow. heapflow replaces this directory on a rerun with the "
+        "same --out.\n",
+        "utf-8",
+    )
     # mkdtemp makes the directory private (0o700); give it the usual permissions.
     umask = os.umask(0)
     os.umask(umask)

@@ -66,6 +66,8 @@ def test_frozen():
         ({"x": (-1.0, 0.0), "h": (0.0,)}, r"equal length"),
         ({"x": (-1.0, math.nan), "h": (0.0, 1.0)}, r"TablePile\.x\[1\] = nan"),
         ({"x": (), "h": ()}, r"TablePile\.x is empty"),
+        ({"x": (0.0,), "h": (0.5,)}, r"TablePile\.x = \(0\.0,\).*no width"),
+        ({"x": (0.0,), "h": (0.0,), "r": (0.1,)}, r"only node is at the wall"),
     ],
 )
 def test_table_pile_is_validated(kwargs, message):

@@ -331,6 +331,13 @@ class TablePile:
                 if value < 0.0:
                     raise ValueError(f"TablePile.r[{i}] = {value!r}; it must be >= 0")
             object.__setattr__(self, "r", r if any(v > 0.0 for v in r) else None)
+        if x[0] >= 0.0 and (h[0] > 0.0 or self.r is not None):
+            # One node at the wall: no width, so no grains, whatever its height.
+            raise ValueError(
+                f"TablePile.x = {x!r} with h = {h!r}: a pile whose only node is at "
+                "the wall has no width and holds no grains; start it at x < 0 (or "
+                "give h = 0 there for the empty bed)"
+            )
 
     def breakpoints(
         self, theta_f: float

@@ -27,6 +27,11 @@ P = hf.Problem()
             r"scheme = 'weno'; allowed: 'characteristic', 'upwind', 'muscl'",
         ),
         ({"n_record": 2}, r"n_record = 2"),
+        ({"n_record": 3.7}, r"n_record = 3\.7; an integer >= 3"),
+        ({"n_record": True}, r"n_record = True; an integer"),
+        ({"scheme": ["upwind"]}, r"scheme = \['upwind'\]; allowed"),
+        ({"bogus": 1}, r"unknown option for method 'grid': bogus; allowed: dx,"),
+        ({"max_cell_updates": 0.0}, r"max_cell_updates = 0\.0"),
         ({"backend": "gpu"}, r"backend = 'gpu'"),
         ({"inflow": 3.0}, r"inflow = 3\.0; a callable"),
     ],
@@ -42,7 +47,9 @@ def test_bad_t_end(t_end):
         hf.solve(P, t_end)
 
 
-@pytest.mark.parametrize("t_eval", [[-0.1, 0.5], [0.5, 1.5], [0.5, 0.2], []])
+@pytest.mark.parametrize(
+    "t_eval", [[-0.1, 0.5], [0.5, 1.5], [0.5, 0.2], [], ["a"], [0.5, 0.5]]
+)
 def test_bad_t_eval(t_eval):
     with pytest.raises(ValueError, match=r"t_eval"):
         hf.solve(P, 1.0, t_eval=t_eval)
@@ -62,3 +69,68 @@ def test_inflow_callable_bad_values(bad):
 def test_bad_problem():
     with pytest.raises(ValueError, match=r"heapflow\.Problem"):
         hf.solve("pile", 1.0)
+
+
+@pytest.mark.parametrize("method", ["grid", "exact"])
+def test_repeated_output_times_are_refused_by_both_methods(method):
+    with pytest.raises(ValueError, match=r"t_eval contains 0\.5 twice"):
+        hf.solve(P, 1.0, method=method, t_eval=[0.2, 0.5, 0.5])
+
+
+@pytest.mark.parametrize(
+    "model", [hf.Model(), hf.Model(far_wall=1.0), hf.Model(exchange="thin", gamma=1.0)]
+)
+def test_a_dx_coarser_than_the_pile_is_refused(model):
+    # The pile reaches about 1 by t = 1: dx = 10 would put all of it in one cell.
+    problem = hf.Problem(model=model)
+    with pytest.raises(ValueError, match=r"dx = 10\.0 is too coarse.*at least 8"):
+        hf.solve(problem, 1.0, dx=10.0)
+    sol = hf.solve(problem, 1.0, dx=0.1)  # 10 cells: coarse but allowed
+    assert sol.x.size >= 8
+
+
+@pytest.mark.parametrize(
+    ("problem", "match"),
+    [
+        # Layers 1e-12 thick: the default dx resolves them and needs 500 GiB.
+        (hf.Problem(inflow=hf.ConstantInflow(r0=1e-12)), r"GiB; at most 4 GiB"),
+        # ... 1e-6 thick: 5e14 cell updates.
+        (hf.Problem(inflow=hf.ConstantInflow(r0=1e-6)), r"cell updates.*1e\+11"),
+        # v_u / v = 3e9: billions of h sub-steps per step.
+        (hf.Problem(material=hf.Material(v=1e-9)), r"sub-steps each"),
+        (hf.Problem(model=hf.Model(far_wall=1e-6)), r"max_cell_updates"),
+    ],
+)
+def test_a_solve_that_would_not_fit_or_end_is_refused_at_once(problem, match):
+    with pytest.raises(ValueError, match=match):
+        hf.solve(problem, 10.0)
+
+
+def test_max_cell_updates_is_the_ceiling_on_work():
+    with pytest.raises(ValueError, match=r"cell updates"):
+        hf.solve(P, 1.0, dx=0.01, max_cell_updates=1e3)
+    sol = hf.solve(P, 1.0, dx=0.01, max_cell_updates=1e7)
+    assert sol.stats["cells"] * sol.stats["steps"] <= 1e7
+
+
+@pytest.mark.parametrize(
+    ("inflow", "match"),
+    [
+        (lambda t: 1 / 0, r"inflow callable raised ZeroDivisionError.*at t = 0\.0"),
+        (lambda t: {}["k"], r"inflow callable raised KeyError"),
+        (lambda t: [0.1, 0.2], r"inflow callable returned \[0\.1, 0\.2\] at t"),
+        (lambda t: None, r"inflow callable returned None.*one real number"),
+        (lambda t: "0.1", r"inflow callable returned '0\.1'"),
+        (lambda t: 1j, r"inflow callable returned 1j"),
+    ],
+)
+@pytest.mark.parametrize("model", [hf.Model(), hf.Model(exchange="thin", gamma=1.0)])
+def test_inflow_callable_that_fails_or_returns_no_number(inflow, match, model):
+    with pytest.raises(ValueError, match=match):
+        hf.solve(hf.Problem(model=model), 1.0, inflow=inflow)
+
+
+def test_inputs_that_overflow_are_a_value_error():
+    linear = hf.Problem(model=hf.Model(velocity="linear", g=5.0))
+    with pytest.raises(ValueError, match=r"overflows double precision"):
+        hf.solve(linear, 1.0, inflow=lambda t: 1e300)

@@ -67,9 +67,22 @@ def solve(
         raise ValueError(f"problem = {problem!r}; a heapflow.Problem is required")
     t_end, te = _check_times(t_end, t_eval)
     if method == "grid":
-        from .grid.solver import solve_grid
+        from .grid.solver import GRID_OPTIONS, solve_grid
 
-        return solve_grid(problem, t_end, t_eval=te, **options)
+        unknown = sorted(set(options) - set(GRID_OPTIONS))
+        if unknown:
+            raise ValueError(
+                f"unknown option{'s' * (len(unknown) > 1)} for method 'grid': "
+                f"{', '.join(unknown)}; allowed: {', '.join(GRID_OPTIONS)}"
+            )
+        try:
+            return solve_grid(problem, t_end, t_eval=te, **options)
+        except OverflowError as exc:
+            # Python floats raise where NumPy would give inf: inputs near 1e300.
+            raise ValueError(
+                f"the problem overflows double precision ({exc}); its inputs (v, "
+                "v_u, theta_f, r0, the pile) must keep their products finite"
+            ) from None
     if method == "exact":
         _check_exact_model(problem)
         from .tracking.solver import solve_exact

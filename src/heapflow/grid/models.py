@@ -29,6 +29,7 @@ from ..physics import deposit_slope, layer_width
 from ..solution import Solution
 from .solver import (
     _GUARD,
+    MAX_CELL_UPDATES,
     _call_inflow,
     _cell_means,
     _centres,
@@ -39,6 +40,8 @@ from .solver import (
     _rolling_means,
     assemble_solution,
     char_substeps,
+    check_grid_size,
+    check_n_record,
     pad_outputs,
 )
 
@@ -88,6 +91,7 @@ def solve_models(
     inflow: Callable[[np.ndarray], np.ndarray] | None = None,
     n_record: int = 2001,
     backend: str = "numba",
+    max_cell_updates: float = MAX_CELL_UPDATES,
 ) -> Solution:
     """Solve ``problem`` with its model options on [0, t_end] by finite volumes.
 
@@ -115,6 +119,9 @@ def solve_models(
         Equally spaced record times of the foot and h(0, t) (>= 3).
     backend : {"numba", "numpy"}
         Compiled kernels or their NumPy twins.
+    max_cell_updates : float
+        Ceiling on cells x steps x sub-steps, as in
+        :func:`heapflow.grid.solver.solve_grid`.
 
     Returns
     -------
@@ -132,7 +139,7 @@ def solve_models(
     model = problem.model
     t_end, te = _check_times(t_end, t_eval)
     linear = model.velocity == "linear"
-    if scheme not in MODEL_SCHEMES:
+    if not isinstance(scheme, str) or scheme not in MODEL_SCHEMES:
         raise ValueError(
             f"scheme = {scheme!r}; the model options (Model = {model!r}) support "
             "'characteristic' (constant v) and 'godunov' (v(r) = g r / 2) only"
@@ -158,9 +165,10 @@ def solve_models(
         raise ValueError(f"inflow = {inflow!r}; a callable t -> r0(t) is required")
     if backend not in ("numba", "numpy"):
         raise ValueError(f"backend = {backend!r}; allowed: 'numba', 'numpy'")
-    n_record = int(n_record)
-    if n_record < 3:
-        raise ValueError(f"n_record = {n_record!r}; it must be >= 3")
+    n_record = check_n_record(n_record)
+    max_cell_updates = _check_positive(
+        "max_cell_updates", max_cell_updates, "a ceiling > 0 on cells x steps"
+    )
     if te is None:
         te = np.linspace(0.0, t_end, 101)
 
@@ -199,7 +207,8 @@ def solve_models(
         else:
             reach = (6.0 * a * mass / slope) ** (1.0 / 3.0)
         length = extent0 + min(speed * t_end, 1.5 * reach)
-    if dx is None:
+    default_dx = dx is None
+    if default_dx:
         guesses = [max(length, 1e-12) / 200.0]
         if r_scale > 0.0:
             eff = mat if not thin else type(mat)(v=v, v_u=gam * r_scale, theta_f=th)
@@ -207,11 +216,26 @@ def solve_models(
         dx = min(guesses)
     else:
         dx = _check_positive("dx", dx, "the cell width must be finite and > 0")
+    dx_given = dx
     if wall_l is not None:
         n_cells = max(2, math.ceil(wall_l / dx - 1e-9))
         dx = wall_l / n_cells
     else:
         n_cells = max(math.ceil(length / dx) + _GUARD, 2 * _GUARD)
+    # The Godunov step follows max(r); the inflow's largest r0 bounds it at first.
+    char = scheme == "characteristic"
+    dt_est = dx / v if char else cfl * dx / (g * r_scale or v)
+    check_grid_size(
+        dx=dx_given,
+        default_dx=default_dx,
+        length=length,
+        n_cells=n_cells,
+        t_end=t_end,
+        dt=dt_est,
+        substeps=char_substeps(vu / v) if char and not thin else 1,
+        n_out=te.size,
+        max_cell_updates=max_cell_updates,
+    )
 
     kern = _load(backend)
     t0_cpu, t0_wall = time.process_time(), time.perf_counter()
@@ -366,4 +390,5 @@ def solve_models(
             "dt_max": dt_full if scheme == "characteristic" else float("nan"),
         },
         message=f"grid solver ({scheme}, {model!r}) reached t_end = {t_end!r}",
+        inflow=inflow,
     )

@@ -9,6 +9,7 @@ dataclass), sizes the grid from mass balance and grows it ahead of the pile, cut
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Callable
@@ -18,11 +19,11 @@ import numpy as np
 from .._checks import check_times as _check_times
 from ..diagnostics import foot, kinks, wall_extrapolate
 from ..events import Event, EventKind
-from ..params import Model, Problem
+from ..params import Model, Problem, TableInflow
 from ..physics import deposit_slope, layer_width
 from ..solution import Solution
 
-__all__ = ["SCHEMES", "solve_grid"]
+__all__ = ["GRID_OPTIONS", "MAX_BYTES", "MAX_CELL_UPDATES", "SCHEMES", "solve_grid"]
 
 #: scheme name -> (spatial order, largest stable cfl, default cfl). The
 #: "characteristic" scheme has no cfl: its step is dx / v (order 0 marks it).
@@ -31,6 +32,29 @@ SCHEMES: dict[str, tuple[int, float, float]] = {
     "upwind": (1, 1.0, 0.9),
     "muscl": (2, 0.5, 0.5),
 }
+
+#: The keyword options of :func:`solve_grid` (``heapflow.solve(..., method="grid")``).
+GRID_OPTIONS = (
+    "dx",
+    "scheme",
+    "cfl",
+    "inflow",
+    "n_record",
+    "backend",
+    "max_cell_updates",
+)
+
+#: Default ceiling on the work of one grid solve, cells x steps x h sub-steps: about
+#: five minutes of the compiled kernels on one core (3e8 cell updates/s). A solve
+#: that would need more is refused before it starts (``max_cell_updates`` raises it).
+MAX_CELL_UPDATES = 1e11
+
+#: Ceiling on the memory of one grid solve at its start [bytes]: the state, the work
+#: arrays and every output profile.
+MAX_BYTES = 4 * 2**30
+
+#: A pile is resolved by at least this many cells across its reach.
+MIN_CELLS = 8
 
 _PAPER_MODEL = Model()
 _GUARD = 8  # empty cells kept between the foot's reach and the left end
@@ -80,14 +104,134 @@ def _inflow_means(problem: Problem, inflow, edges: np.ndarray) -> np.ndarray:
 
 
 def _call_inflow(inflow: Callable, t: np.ndarray) -> np.ndarray:
+    """r0 at the times ``t`` [L] from a user callable, checked.
+
+    The callable is tried on the whole array first and then, if that does not give
+    an array shaped like ``t``, one float at a time. Whatever it raises or returns
+    that is not a finite real r0 >= 0 becomes a ValueError naming the inflow.
+    """
     try:
-        out = np.asarray(inflow(t), dtype=float)
-        if out.shape != t.shape:
-            raise TypeError
-    except (TypeError, ValueError):
-        out = np.array([float(inflow(float(s))) for s in t])
+        out = _real_or_none(inflow(t))
+    except Exception:
+        out = None  # a function of a float only (math, if ...): one time at a time
+    if out is None or out.shape != t.shape:
+        vals = np.empty(t.shape)
+        for j, tj in enumerate(t):
+            raw = _call_user(inflow, float(tj))
+            val = _real_or_none(raw)
+            if val is None or val.size != 1:
+                raise ValueError(
+                    f"inflow callable returned {raw!r} at t = {float(tj)!r}; it "
+                    "must return r0(t) [L] as one real number for a float t (or an "
+                    "array shaped like t for an array)"
+                )
+            vals[j] = float(val.reshape(-1)[0])
+        out = vals
     _check_r0(out, t)
     return out
+
+
+def _call_user(inflow: Callable, t: float):
+    try:
+        return inflow(t)
+    except Exception as exc:
+        raise ValueError(
+            f"inflow callable raised {type(exc).__name__}: {exc} (at t = {t!r})"
+        ) from exc
+
+
+def _real_or_none(raw) -> np.ndarray | None:
+    # Strings convert to floats under np.asarray; an r0 given as text is a bug.
+    if isinstance(raw, (str, bytes)):
+        return None
+    try:
+        arr = np.asarray(raw)
+    except Exception:
+        return None
+    if arr.dtype.kind not in "iuf":
+        return None
+    return arr.astype(float)
+
+
+def check_grid_size(
+    *,
+    dx: float,
+    default_dx: bool,
+    length: float,
+    n_cells: int,
+    t_end: float,
+    dt: float,
+    substeps: int,
+    n_out: int,
+    max_cell_updates: float,
+) -> None:
+    """Refuse a grid that cannot resolve the pile, or that would not fit or end.
+
+    Parameters
+    ----------
+    dx : float
+        Cell width [L].
+    default_dx : bool
+        Whether dx was chosen by the solver (the messages then say so).
+    length : float
+        How far the pile can reach from the wall by t_end [L] (mass balance).
+    n_cells : int
+        Cells of the grid at the start.
+    t_end, dt : float
+        Final time and the (largest) step [T].
+    substeps : int
+        h sub-steps per step (1 for the Courant-limited schemes).
+    n_out : int
+        Output profiles kept.
+    max_cell_updates : float
+        Ceiling on cells x steps x sub-steps.
+
+    Raises
+    ------
+    ValueError
+        dx coarser than 1/8 of the reach; more than :data:`MAX_BYTES` of memory;
+        more than ``max_cell_updates`` of work.
+    """
+    what = f"the default dx = {dx:.3g}" if default_dx else f"dx = {dx!r}"
+    if not default_dx and length > 0.0 and length / dx < MIN_CELLS:
+        raise ValueError(
+            f"dx = {dx!r} is too coarse: the pile can reach {length:.3g} from the "
+            f"wall by t_end = {t_end!r} (mass balance), so dx must be <= "
+            f"{length / MIN_CELLS:.3g} (at least {MIN_CELLS} cells across it)"
+        )
+    need = 8.0 * n_cells * (6 + 2 * n_out)
+    if need > MAX_BYTES:
+        raise ValueError(
+            f"{what} gives {n_cells} cells, which with {n_out} output times need "
+            f"about {need / 2**30:.1f} GiB; at most {MAX_BYTES / 2**30:.0f} GiB is "
+            "allowed: give a larger dx or fewer output times (t_eval)"
+        )
+    updates = float(n_cells) * math.ceil(t_end / dt) * max(substeps, 1)
+    if updates > max_cell_updates:
+        raise ValueError(
+            f"{what} needs about {updates:.2g} cell updates ({n_cells} cells, "
+            f"{math.ceil(t_end / dt)} steps of {dt:.3g}, {substeps} sub-steps each);"
+            f" max_cell_updates = {max_cell_updates:.3g} allows fewer: give a "
+            "larger dx, a shorter t_end, or raise max_cell_updates"
+        )
+
+
+def check_n_record(n_record) -> int:
+    """``n_record`` as an int >= 3 (an integral float is accepted, 3.7 is not)."""
+    if isinstance(n_record, bool) or not isinstance(n_record, (int, float, np.number)):
+        raise ValueError(f"n_record = {n_record!r}; an integer >= 3 is required")
+    if not float(n_record).is_integer() or n_record < 3:
+        raise ValueError(f"n_record = {n_record!r}; an integer >= 3 is required")
+    return int(n_record)
+
+
+def check_scheme(scheme, allowed) -> str:
+    """``scheme`` as one of the names in ``allowed``."""
+    if not isinstance(scheme, str) or scheme not in allowed:
+        raise ValueError(
+            f"scheme = {scheme!r}; allowed: {', '.join(map(repr, allowed))}"
+        )
+    return scheme
 
 
 # ------------------------------------------------------------------------ grid
@@ -167,6 +311,7 @@ def solve_grid(
     inflow: Callable[[np.ndarray], np.ndarray] | None = None,
     n_record: int = 2001,
     backend: str = "numba",
+    max_cell_updates: float = MAX_CELL_UPDATES,
 ) -> Solution:
     """Solve Eq. (e1) for ``problem`` on [0, t_end] with finite volumes.
 
@@ -195,13 +340,20 @@ def solve_grid(
         "characteristic" (only None or 1 are accepted there).
     inflow : callable, optional
         r0(t) [L] as a Python function of t [T], replacing ``problem.inflow`` (the
-        Problem dataclass holds only the parameter inflows). NaN or negative values
-        raise ValueError.
+        Problem dataclass holds only the parameter inflows). NaN or negative values,
+        non-numbers and exceptions it raises become a ValueError. The solution's
+        ``problem.inflow`` is then a TableInflow through its values at up to 257
+        times, so that a saved run still records what was poured.
     n_record : int
         Number of equally spaced times at which the foot and h(0, t) are recorded
         for event detection (>= 3).
     backend : {"numba", "numpy"}
         The compiled kernels, or their NumPy twins (slow; for testing).
+    max_cell_updates : float
+        Ceiling on the work, cells x steps x sub-steps (default
+        :data:`MAX_CELL_UPDATES`, about five minutes): a solve that needs more is
+        refused before it starts, as is a dx coarser than 1/8 of the pile's reach
+        or a grid that needs more than :data:`MAX_BYTES` of memory.
 
     Returns
     -------
@@ -227,13 +379,10 @@ def solve_grid(
 
         return solve_models(
             problem, t_end, t_eval, dx=dx, scheme=scheme, cfl=cfl, inflow=inflow,
-            n_record=n_record, backend=backend,
+            n_record=n_record, backend=backend, max_cell_updates=max_cell_updates,
         )  # fmt: skip
     t_end, te = _check_times(t_end, t_eval)
-    if scheme not in SCHEMES:
-        raise ValueError(
-            f"scheme = {scheme!r}; allowed: {', '.join(map(repr, SCHEMES))}"
-        )
+    scheme = check_scheme(scheme, SCHEMES)
     order, cfl_max, cfl_default = SCHEMES[scheme]
     if order == 0 and cfl is not None and cfl != 1.0:
         raise ValueError(
@@ -250,14 +399,10 @@ def solve_grid(
         raise ValueError(f"inflow = {inflow!r}; a callable t -> r0(t) is required")
     if backend not in ("numba", "numpy"):
         raise ValueError(f"backend = {backend!r}; allowed: 'numba', 'numpy'")
-    try:
-        n_record = int(n_record)
-    except (TypeError, ValueError):
-        raise ValueError(
-            f"n_record = {n_record!r}; an integer >= 3 is required"
-        ) from None
-    if n_record < 3:
-        raise ValueError(f"n_record = {n_record!r}; it must be >= 3")
+    n_record = check_n_record(n_record)
+    max_cell_updates = _check_positive(
+        "max_cell_updates", max_cell_updates, "a ceiling > 0 on cells x steps"
+    )
     if te is None:
         te = np.linspace(0.0, t_end, 101)
 
@@ -274,7 +419,8 @@ def solve_grid(
         r_scale = poured_guess / (v * t_end)
     extent0 = _initial_extent(problem)
     length = _domain_length(problem, t_end, poured_guess, extent0)
-    if dx is None:
+    default_dx = dx is None
+    if default_dx:
         # The characteristic scheme's step is dx / v, several times longer than
         # the Courant-limited ones: twice the resolution for about the same work.
         per = 80.0 if order == 0 else 40.0
@@ -284,18 +430,29 @@ def solve_grid(
         dx = min(guesses) if guesses else 1.0
     else:
         dx = _check_positive("dx", dx, "the cell width must be finite and > 0")
+    n_cells = max(math.ceil(length / dx) + _GUARD, 2 * _GUARD)
+    dt_max = cfl * dx / max(v, vu) if order > 0 else dx / v
+    check_grid_size(
+        dx=dx,
+        default_dx=default_dx,
+        length=length,
+        n_cells=n_cells,
+        t_end=t_end,
+        dt=dt_max,
+        substeps=char_substeps(vu / v) if order == 0 else 1,
+        n_out=te.size,
+        max_cell_updates=max_cell_updates,
+    )
 
     kernels = _load_kernels(backend)
     t0_cpu, t0_wall = time.process_time(), time.perf_counter()
 
-    n_cells = max(math.ceil(length / dx) + _GUARD, 2 * _GUARD)
     faces = dx * (np.arange(-n_cells, 1, dtype=float))
     h = _cell_means(problem, faces)
     r = _rolling_means(problem, faces)
     mass0 = float((h.sum() + r.sum()) * dx)
     work = [np.empty(n_cells) for _ in range(4)]
 
-    dt_max = cfl * dx / max(v, vu) if order > 0 else dx / v
     stops = np.unique(np.concatenate((te, np.linspace(0.0, t_end, n_record))))
     out_r, out_h, out_n = [], [], []
     rec_t, rec_front, rec_wall = [], [], []
@@ -437,19 +594,44 @@ def solve_grid(
             "dt_max": dt_max,
         },
         message=f"grid solver ({scheme}) reached t_end = {t_end!r}",
+        inflow=inflow,
     )
 
 
 def assemble_solution(
-    problem, *, x, t_out, R, H, front, total, poured, records, options, stats, message
+    problem,
+    *,
+    x,
+    t_out,
+    R,
+    H,
+    front,
+    total,
+    poured,
+    records,
+    options,
+    stats,
+    message,
+    inflow=None,
 ) -> Solution:
     """The grid drivers' :class:`Solution`: outputs, diagnostics, events, stats.
 
     ``total`` and ``poured`` are the grains [L^2] (area-weighted volumes for the
     cone) at the output times; ``records`` the recorded (t, foot, wall height) that
-    the events are detected from.
+    the events are detected from. A callable ``inflow`` cannot be stored: the
+    solution's problem holds it as a :class:`~heapflow.params.TableInflow` through
+    its values at up to 257 of the record times, so that a saved run still says
+    what was poured.
     """
     rec_t, rec_front, rec_wall = (np.array(a) for a in records)
+    if inflow is not None:
+        idx = np.unique(
+            np.linspace(0, rec_t.size - 1, min(rec_t.size, 257)).astype(int)
+        )
+        ts = rec_t[idx]
+        sampled = TableInflow(t=tuple(ts), r0=tuple(_call_inflow(inflow, ts)))
+        problem = dataclasses.replace(problem, inflow=sampled)
+        options = {**options, "inflow": f"callable, sampled at {ts.size} times"}
     return Solution(
         t=t_out,
         x=x,
@@ -503,8 +685,10 @@ def char_substeps(nu_u: float) -> int:
     information (the odd-even staircase of pitfall 3).
     """
     k = max(1, math.ceil(nu_u / 0.9))
-    while nu_u / k > 0.8 and abs(nu_u / k - round(nu_u / k)) < 0.2:
-        k += 1
+    # s = nu_u / k <= 0.9, so the only whole cell it can be near is 1: in (0.8, 0.9]
+    # it is within 0.2 of it, and the fewest sub-steps that move away have s <= 0.8.
+    if nu_u / k > 0.8:
+        k = math.ceil(nu_u / 0.8)
     return k
 
 

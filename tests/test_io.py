@@ -55,6 +55,47 @@ def test_netcdf_round_trip(problem, tmp_path):
 def test_failed_save_leaves_nothing(tmp_path):
     sol = hf.solve(PROBLEMS[0], 0.2, dx=0.02)
     target = tmp_path / "missing_dir" / "run.nc"
-    with pytest.raises((OSError, RuntimeError, ValueError)):
+    with pytest.raises(ValueError, match=r"missing_dir.*does not exist"):
         io.save(sol, target)
     assert not (tmp_path / "missing_dir").exists()
+
+
+def test_load_names_a_file_that_is_not_a_heapflow_solution(tmp_path):
+    import xarray as xr
+
+    foreign = tmp_path / "foreign.nc"
+    xr.Dataset({"a": ("x", np.arange(3.0))}).to_netcdf(foreign)
+    with pytest.raises(ValueError, match=r"foreign\.nc.*not a heapflow solution"):
+        io.load(foreign)
+    text = tmp_path / "notes.nc"
+    text.write_text("not netcdf")
+    with pytest.raises(ValueError, match=r"notes\.nc.*not a NetCDF file"):
+        io.load(text)
+    with pytest.raises(ValueError, match=r"no such file"):
+        io.load(tmp_path / "absent.nc")
+
+
+def test_a_callable_inflow_is_saved_as_what_was_poured(tmp_path):
+    # The callable cannot be stored; the saved problem must still pour what the
+    # run poured, not the Problem's unused default inflow.
+    def r0(t):
+        return 0.02 + 0.03 * np.sin(np.asarray(t)) ** 2
+
+    problem = hf.Problem()
+    sol = hf.solve(problem, 2.0, inflow=r0, dx=0.02)
+    back = io.load(io.save(sol, tmp_path / "run.nc"))
+    assert isinstance(back.problem.inflow, hf.TableInflow)
+    assert back.problem.inflow != problem.inflow
+    poured = sol.diagnostics["poured"][-1] - problem.initial_mass()
+    assert float(back.problem.poured(2.0)) == pytest.approx(poured, rel=1e-4)
+    assert "callable" in back.options["inflow"]
+
+
+def test_the_cone_is_saved_with_volumes_and_a_radius():
+    model = hf.Model(geometry="axisymmetric", feed_radius=0.1)
+    ds = io.to_dataset(hf.solve(hf.Problem(model=model), 0.5))
+    for name in ("total", "poured", "mass_defect"):
+        assert ds[name].attrs["units"] == "L^3", name
+    assert "radius" in ds["front"].attrs["long_name"]
+    planar = io.to_dataset(hf.solve(hf.Problem(), 0.5))
+    assert planar["total"].attrs["units"] == "L^2"

@@ -43,6 +43,15 @@ def test_strings_are_not_numbers():
         Material(v="fast")
 
 
+@pytest.mark.parametrize("value", ["1.5", True, b"1"])
+def test_numeric_strings_and_booleans_are_not_numbers(value):
+    # float() would take them; a config could not, and neither may the API.
+    with pytest.raises(ValueError, match=r"Material\.v = .* is not a number"):
+        Material(v=value)
+    with pytest.raises(ValueError, match=r"TablePile\.h = .* is not a list of numbers"):
+        TablePile(x=(-1.0, 0.0), h=(0.0, value))
+
+
 def test_positional_arguments_are_refused():
     with pytest.raises(TypeError):
         Material(1.0, 2.0, 0.5)

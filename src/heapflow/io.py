@@ -97,8 +97,17 @@ _UNITS = {
 }
 
 
-def _attrs(name: str) -> dict:
-    units, long_name = _UNITS[name]
+#: The cone (Model(geometry="axisymmetric")): grains are volumes, the front a radius.
+_UNITS_CONE = {
+    "front": ("L", "foot of the pile: largest radius rho = a - x with h + r > 0"),
+    "total": ("L^3", "grains present, volume of h + r (2 pi rho drho)"),
+    "poured": ("L^3", "grains initially present plus grains poured (volume)"),
+    "mass_defect": ("L^3", "total minus poured (volume)"),
+}
+
+
+def _attrs(name: str, cone: bool = False) -> dict:
+    units, long_name = (_UNITS_CONE if cone and name in _UNITS_CONE else _UNITS)[name]
     return {"units": units, "long_name": long_name}
 
 
@@ -111,10 +120,11 @@ def to_dataset(solution: Solution):
     import xarray as xr
 
     ev = solution.events
+    cone = solution.problem.model.geometry == "axisymmetric"
     data = {
         "r": (("time", "x"), np.asarray(solution.r), _attrs("r")),
         "h": (("time", "x"), np.asarray(solution.h), _attrs("h")),
-        "front": (("time",), np.asarray(solution.front), _attrs("front")),
+        "front": (("time",), np.asarray(solution.front), _attrs("front", cone)),
         "event_t": (
             ("event",),
             np.array([e.t for e in ev], dtype=float),
@@ -137,7 +147,7 @@ def to_dataset(solution: Solution):
         ),
     }
     for key, val in solution.diagnostics.items():
-        attrs = _attrs(key) if key in _UNITS else {"units": "", "long_name": key}
+        attrs = _attrs(key, cone) if key in _UNITS else {"units": "", "long_name": key}
         data[key] = (("time",), np.asarray(val, dtype=float), attrs)
     coords = {
         "time": ("time", np.asarray(solution.t), {"units": "T", "long_name": "time"}),
@@ -164,6 +174,17 @@ def to_dataset(solution: Solution):
 
 def from_dataset(ds) -> Solution:
     """Rebuild a :class:`Solution` from :func:`to_dataset` output (no dense output)."""
+    names = ("time", "x", "r", "h", "front", "event_t", "event_x", "event_kind")
+    missing = [n for n in (*names, "event_label") if n not in ds.variables]
+    missing += [
+        a for a in ("problem", "method", "options", "stats") if a not in ds.attrs
+    ]
+    if missing:
+        raise ValueError(
+            "not a heapflow solution: the dataset lacks "
+            + ", ".join(missing)
+            + " (heapflow.io.save writes them all)"
+        )
     events = tuple(
         Event(t=float(t), x=float(x), kind=EventKind[str(k)], label=str(lab))
         for t, x, k, lab in zip(
@@ -200,6 +221,11 @@ def save(solution: Solution, path) -> Path:
     """Write the solution to NetCDF at ``path`` (written to a temporary file first,
     then renamed, so a failed write leaves nothing half-written)."""
     path = Path(path)
+    if not path.parent.is_dir():
+        raise ValueError(
+            f"cannot save to {str(path)!r}: the directory {str(path.parent)!r} does "
+            "not exist"
+        )
     tmp = path.with_name(path.name + ".part")
     try:
         to_dataset(solution).to_netcdf(tmp, engine="netcdf4")
@@ -214,6 +240,18 @@ def load(path) -> Solution:
     """Read a solution written by :func:`save`."""
     import xarray as xr
 
-    with xr.open_dataset(Path(path), engine="netcdf4") as ds:
+    path = Path(path)
+    if not path.is_file():
+        raise ValueError(f"cannot load {str(path)!r}: no such file")
+    try:
+        ds = xr.open_dataset(path, engine="netcdf4")
+    except OSError as exc:
+        raise ValueError(
+            f"cannot load {str(path)!r}: not a NetCDF file ({exc})"
+        ) from None
+    with ds:
         ds.load()
-        return from_dataset(ds)
+        try:
+            return from_dataset(ds)
+        except ValueError as exc:
+            raise ValueError(f"cannot load {str(path)!r}: {exc}") from None

@@ -35,6 +35,11 @@ __all__ = [
 
 
 def _finite(owner: str, name: str, value: float) -> float:
+    # float() would take True as 1 and "1.5" as 1.5: a typo, not a parameter.
+    if isinstance(value, (bool, str, bytes)):
+        raise ValueError(
+            f"{owner}.{name} = {value!r} is not a number; a finite real is required"
+        )
     try:
         value = float(value)
     except (TypeError, ValueError):
@@ -61,6 +66,10 @@ def _nonnegative(owner: str, name: str, value: float) -> float:
 
 
 def _table(owner: str, name: str, values: Sequence[float]) -> tuple[float, ...]:
+    if isinstance(values, (str, bytes)) or any(
+        isinstance(v, (bool, str, bytes)) for v in np.ravel(np.asarray(values, object))
+    ):
+        raise ValueError(f"{owner}.{name} = {values!r} is not a list of numbers")
     try:
         arr = np.asarray(values, dtype=float)
     except (TypeError, ValueError):

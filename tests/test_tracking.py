@@ -323,6 +323,12 @@ def test_unknown_option():
         hf.solve(hf.Problem(), 1.0, method="exact", dx=0.1)
 
 
+@pytest.mark.parametrize("value", [2.5, 0, True, "10"])
+def test_max_events_must_be_a_positive_integer(value):
+    with pytest.raises(ValueError, match=r"max_events = .*an integer >= 1"):
+        hf.solve(hf.Problem(), 1.0, method="exact", max_events=value)
+
+
 # ------------------------------------------- tails, restarts and harsh piles
 
 
@@ -493,6 +499,77 @@ def test_solver_events_carry_the_papers_labels(v_u):
     pile = hf.TablePile(x=(-1.0, 0.0), h=(0.0, 0.2))
     sol = hf.solve(hf.Problem(material=material, initial=pile), 5.0, method="exact")
     assert sol.events and not any(e.label for e in sol.events)
+
+
+@pytest.mark.parametrize("v_u", [0.5, 1.0, 1 / 0.3])
+def test_case_ii_labels_and_kinds_are_the_closed_forms(v_u):
+    # Every labelled event of the closed form, kind and label, and nothing else.
+    material = hf.Material(v_u=v_u)
+    closed = exact.critical_pile(material, 0.1, 1.0)
+    t_end = closed.event_time("t5")
+    problem = hf.Problem(material=material, initial=hf.CriticalPile(d=1.0))
+    sol = hf.solve(problem, t_end, method="exact")
+    mine = sorted((e.label, e.kind.name) for e in sol.events if e.label)
+    theirs = sorted((e.label, e.kind.name) for e in closed.events(t_end))
+    assert mine == theirs
+
+
+def test_a_critical_pile_of_size_zero_is_labelled_as_the_empty_bed():
+    sol = hf.solve(hf.Problem(initial=hf.CriticalPile(d=0.0)), 3.0, method="exact")
+    closed = exact.empty_constant(hf.Material(), 0.1)
+    labels = [e.label for e in sol.events if e.label]
+    assert labels == [f"t{n}" for n in range(1, len(labels) + 1)] and len(labels) >= 5
+    for e in sol.events:
+        if e.label:
+            assert e.t == pytest.approx(closed.event_time(int(e.label[1:])), rel=1e-10)
+
+
+@pytest.mark.parametrize("n", [2, 3, 4, 7, 10])
+@pytest.mark.parametrize("v_u", [0.5, 1.0, 1 / 0.3])
+def test_an_event_at_t_end_is_logged(n, v_u):
+    material = hf.Material(v_u=v_u)
+    t_n = exact.empty_constant(material, 0.1).event_time(n)
+    sol = hf.solve(hf.Problem(material=material), t_n, method="exact")
+    assert [e.label for e in sol.events if e.label][-1] == f"t{n}"
+
+
+@pytest.mark.parametrize(
+    ("v_u", "r0", "d"), [(0.01, 1e-5, 0.2), (0.02, 1e-3, 0.5), (0.005, 1e-3, 0.05)]
+)
+def test_case_ii_with_slow_uphill_waves_stays_exact(v_u, r0, d):
+    # v_u << v: the advancing root sits at v to round-off (1e-9 above it was seen);
+    # refusing it froze the front and lost 1.7% of the grains, silently.
+    material = hf.Material(v=1.0, v_u=v_u, theta_f=0.5)
+    closed = exact.critical_pile(material, r0, d)
+    t_end = closed.event_time("t30")
+    problem = hf.Problem(
+        material=material, inflow=hf.ConstantInflow(r0=r0), initial=hf.CriticalPile(d=d)
+    )
+    run = run_exact(problem, t_end)
+    for t in np.linspace(0.05 * t_end, t_end, 25):
+        r, h = run.state(t)
+        poured = closed.poured(t) + closed.initial_mass()
+        assert r.integral() + h.integral() == pytest.approx(poured, rel=1e-9)
+        assert run.front(t) == pytest.approx(float(closed.front(t)), rel=1e-9)
+
+
+def test_a_run_that_loses_grains_is_refused(monkeypatch):
+    # The safety net under every transition: a defect above 1e-8 is an error, not
+    # a result. Simulate a transition that loses grains by shrinking one profile.
+    from heapflow.profiles import PiecewiseLinear
+    from heapflow.tracking import solver as tracking_solver
+
+    real = tracking_solver.ExactRun.state
+
+    def leaky(self, t):
+        r, h = real(self, t)
+        if t > 1.0:
+            h = PiecewiseLinear(h.x, h.y * (1.0 - 1e-6))
+        return r, h
+
+    monkeypatch.setattr(tracking_solver.ExactRun, "state", leaky)
+    with pytest.raises(ValueError, match=r"grains not conserved.*please report"):
+        hf.solve(hf.Problem(), 2.0, method="exact")
 
 
 # --------------------------------------------------- a layer rolling at t = 0

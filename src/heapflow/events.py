@@ -113,4 +113,16 @@ def paper_labels(events: Sequence, case: str | None) -> list[str]:
             elif e.kind is EventKind.FRONT_RESTARTS:
                 restarts += 1
                 labels[i] = f"t{2 * restarts - 1}"
+        # What makes the front stop (its jump vanishing, a break reaching it) happens
+        # at the same instant and carries the same label, as in the closed form.
+        stop_t = {
+            labels[i]: e.t
+            for i, e in enumerate(events)
+            if e.kind is EventKind.FRONT_STOPS
+        }
+        for i, e in enumerate(events):
+            if labels[i] == "" and e.kind in _FRONT_BENDS:
+                for label, ts in stop_t.items():
+                    if abs(e.t - ts) <= 1e-9 * (1.0 + abs(ts)):
+                        labels[i] = label
     return labels

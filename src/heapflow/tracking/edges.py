@@ -48,7 +48,10 @@ class EdgeRules:
         tol = 1e-12 * v
         best = None
         for c in roots:
-            if tol < c <= v * (1 + 1e-9):
+            # A root at v to round-off: the quadratic is ill-conditioned when r_x is
+            # tiny (v_u << v, small r0: 1e-9 above v is seen), and refusing it froze
+            # the front and lost grains.
+            if tol < c <= v * (1 + 1e-6):
                 c = min(c, v)
                 hx = (vu * th + c * hs) / (vu + c)
                 if q_x - k * hx > 1e-14 * (1.0 + abs(q_x)):

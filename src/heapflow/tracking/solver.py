@@ -59,6 +59,14 @@ class ExactRun(EdgeRules, StateView):
         self.k = self.vu / (self.v + self.vu)  # weight of the invariant q = r + k h
         self.a = self.k * self.th  # sink of q along downhill characteristics
         self.t_end = float(t_end)
+        if (
+            isinstance(max_events, bool)
+            or not isinstance(max_events, int | np.integer)
+            or max_events < 1
+        ):
+            raise ValueError(
+                f"max_events = {max_events!r}; an integer >= 1 is required"
+            )
         self.max_events = int(max_events)
         self.inflow = problem.inflow
         inflow = self.inflow
@@ -174,9 +182,13 @@ class ExactRun(EdgeRules, StateView):
                     "ramps up from zero over a short layer), " + UNSUPPORTED
                 )
             t_next, what = self._next_event(t, static, regions)
-            if t_next >= self.t_end:
+            # An event at t_end itself (to round-off) is logged; a transition the
+            # solver cannot continue through is only refused if the run needs it.
+            if t_next > self.t_end * (1 + END_RTOL):
                 break
             if what is not None:
+                if t_next >= self.t_end * (1 - END_RTOL):
+                    break
                 raise ValueError(what)
             # Positions grow like sqrt(t): the tolerance follows the pile's extent.
             extent = max(self.scale_x, -self._foot(t_next, static, regions))
@@ -317,8 +329,8 @@ class ExactRun(EdgeRules, StateView):
 
     def _next_event(self, t, static, regions):
         """Earliest event time after t, and an error message if that event is one
-        the solver cannot continue through."""
-        best, what = self.t_end, None
+        the solver cannot continue through; inf if nothing happens."""
+        best, what = math.inf, None
         best = min(best, self._next_inflow_break(t))
         r0, dr0 = self._inflow_piece(t)
         if self._attached(regions) and dr0 < 0.0:
@@ -628,8 +640,8 @@ class ExactRun(EdgeRules, StateView):
                     if abs(dh) > 1e-9 * (1.0 + abs(segs[j].h.at(xn, t))):
                         raise ValueError(
                             f"method='exact': at t = {t!r}, x = {xn!r} an edge of the "
-                            "rolling layer meets the step of h sent uphill from the "
-                            "far wall, " + UNSUPPORTED
+                            "rolling layer meets a step of h (in a silo: the one the "
+                            "far wall sends uphill), " + UNSUPPORTED
                         )
                 if i == 0:
                     node = nodes.pop(0)
@@ -712,8 +724,8 @@ class ExactRun(EdgeRules, StateView):
                 ):
                     raise ValueError(
                         f"method='exact': at t = {t!r}, x = {x!r} an edge of the "
-                        "rolling layer meets the step of h sent uphill from the far "
-                        "wall, " + UNSUPPORTED
+                        "rolling layer meets a step of h (in a silo: the one the far "
+                        "wall sends uphill), " + UNSUPPORTED
                     )
             self.events.append(Event(t=t, x=a, kind=EventKind.ROLLING_CLOSES))
             piece = (a, seg.h.at(a, t), b, seg.h.at(b, t))
@@ -769,8 +781,8 @@ class ExactRun(EdgeRules, StateView):
                 if abs(h_l - h_r) > 1e-9 * (1.0 + abs(h_l)):
                     raise ValueError(
                         f"method='exact': at t = {t!r}, x = {x!r} an edge of the "
-                        "rolling layer meets the step of h sent uphill from the far "
-                        "wall, " + UNSUPPORTED
+                        "rolling layer meets a step of h (in a silo: the one the far "
+                        "wall sends uphill), " + UNSUPPORTED
                     )
                 # Where r jumps at the node, the side that is not dry keeps its
                 # jump: a tail or a front that moves with it at v.
@@ -799,13 +811,20 @@ def _paper_case(problem: Problem) -> str | None:
     if isinstance(problem.initial, EmptyBed):
         return "i"
     if isinstance(problem.initial, CriticalPile):
-        return "ii"
+        return "ii" if problem.initial.d > 0.0 else "i"  # d = 0: the empty bed
     return None
 
 
 def run_exact(problem: Problem, t_end: float, **options) -> ExactRun:
     """Run the event-driven solver on [0, t_end] and return its state history."""
     return ExactRun(problem, t_end, **options)
+
+
+#: Relative tolerance of "at t_end" for events.
+END_RTOL = 1e-12
+
+#: Largest relative mass defect a returned exact solution may have.
+MASS_RTOL = 1e-8
 
 
 def solve_exact(problem: Problem, t_end: float, t_eval=None, nx: int = 401, **options):
@@ -854,7 +873,19 @@ def solve_exact(problem: Problem, t_end: float, t_eval=None, nx: int = 401, **op
         total[i] = rp.integral(x_min, 0.0) + hp.integral(x_min, 0.0)
         wall[i] = hp(0.0)
     poured = problem.initial_mass() + problem.poured(te)
-    events = tuple(e for e in run.events if e.t <= t_end)
+    events = tuple(e for e in run.events if e.t <= t_end * (1 + END_RTOL))
+    scale = max(float(np.max(np.abs(poured))), 1e-300)
+    worst = float(np.max(np.abs(total - poured)))
+    if worst > MASS_RTOL * scale:
+        # The march conserves grains to round-off (1e-11 in every random family
+        # tested): a larger defect means a transition went wrong. Say so rather than
+        # return a wrong pile.
+        j = int(np.argmax(np.abs(total - poured)))
+        raise ValueError(
+            f"method='exact': internal inconsistency, grains not conserved (defect "
+            f"{worst / scale:.2g} of the grains at t = {float(te[j])!r}); please "
+            "report this case and use method='grid'"
+        )
     case = _paper_case(problem)
     if case is not None:
         labels = paper_labels(events, case)

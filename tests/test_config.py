@@ -13,6 +13,7 @@ from heapflow.cli import main
 from heapflow.config import (
     CASES,
     ConfigError,
+    config_fields,
     default_config,
     default_config_text,
     load_config,
@@ -113,6 +114,37 @@ BAD = [
         [],
         "cfl",
     ),
+    (
+        "kind is a list",
+        _edit('kind = "constant"', 'kind = ["constant"]'),
+        [],
+        "[inflow] kind = ['constant'] must be a string",
+    ),
+    (
+        "kind is a table",
+        _edit('kind = "empty"', "kind = { a = 1 }"),
+        [],
+        "[initial] kind",
+    ),
+    ("--set kind to a list", GOOD, ["--set", "initial.kind=[1]"], "[initial] kind"),
+    (
+        "pile beyond the far wall",
+        _edit('kind = "empty"', 'kind = "critical"\nd = 2.0')
+        + "\n[model]\nfar_wall = 1.0\n",
+        [],
+        "far_wall",
+    ),
+    (
+        "--set far wall inside the pile",
+        _edit('kind = "empty"', 'kind = "critical"\nd = 2.0'),
+        ["--set", "model.far_wall=1.5"],
+        "far_wall = 1.5",
+    ),
+    ("n_eval not an integer", _edit("n_eval = 201", "n_eval = 3.7"), [], "n_eval"),
+    ("--set n_eval float", GOOD, ["--set", "output.n_eval=3.0"], "n_eval = 3.0"),
+    ("--set n_eval bool", GOOD, ["--set", "output.n_eval=true"], "n_eval = True"),
+    # The grid's n_record is a solve() option, not a config key.
+    ("--set solver.n_record", GOOD, ["--set", "solver.n_record=3.7"], "'n_record'"),
     ("unwritable --out", GOOD, ["--out", "FILE/sub"], "--out"),
     ("--out is a file", GOOD, ["--out", "FILE"], "--out"),
 ]
@@ -137,6 +169,36 @@ def test_bad_config_exit_2_one_line_no_output(
     assert err[0].startswith("heapflow: error:")
     assert word in err[0], err[0]
     assert set(tmp_path.iterdir()) == before  # no output dir, no temp dir
+
+
+def test_load_time_errors_name_the_file(tmp_path, capsys):
+    """Errors across tables (the pile against the far wall) surface when loading."""
+    cfg = tmp_path / "silo.toml"
+    cfg.write_text(
+        _edit('kind = "empty"', 'kind = "critical"\nd = 2.0')
+        + "\n[model]\nfar_wall = 1.0\n"
+    )
+    with pytest.raises(ConfigError) as info:
+        load_config(cfg)
+    msg = str(info.value)
+    assert "silo.toml" in msg and "[initial]" in msg and "far_wall = 1.0" in msg
+    assert "\n" not in msg
+
+
+def test_non_utf8_file_is_named(tmp_path, capsys):
+    cfg = tmp_path / "latin.toml"
+    cfg.write_bytes(b"\xff\xfe[material]\n")
+    assert main(["run", str(cfg), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "latin.toml" in err[0] and "UTF-8" in err[0]
+    assert "Traceback" not in err[0]
+    assert not (tmp_path / "o").exists()
+
+
+def test_config_fields_of_a_bad_kind_does_not_crash():
+    """Sweeps ask for the fields before validating: an unhashable kind is no crash."""
+    fields = config_fields({"inflow": {"kind": ["constant"]}, "initial": {"kind": {}}})
+    assert fields["inflow.kind"] == "str" and "inflow.r0" not in fields
 
 
 def test_missing_config_file(tmp_path, capsys):

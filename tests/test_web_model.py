@@ -183,6 +183,10 @@ def test_grid_method_gives_frames_and_headline(model):
         ({"inflow": "table", "inflow_table": ""}, "empty"),
         ({"method": "grid", "dx": -0.1}, "dx"),
         ({"theta_f": math.nan}, "theta_f"),
+        # Finite but beyond what the closed forms can scale: no overflow, a message.
+        ({"r0": 1e60}, "r0 = 1e"),
+        ({"case": "critical", "d": 1e60}, "CriticalPile.d"),
+        ({"inflow": "linear", "v0": 1e60}, "v0 = 1e"),
     ],
 )
 def test_bad_values_raise_the_library_value_error(model, changes, word):

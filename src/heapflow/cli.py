@@ -48,8 +48,10 @@ def _add_exact(sub) -> None:
     )
     p.add_argument("--r0", type=float, help="input thickness r0 [L] (empty, critical)")
     p.add_argument("--v0", type=float, help="input growth rate v0 [L/T] (linear)")
-    p.add_argument("--d", type=float, help="size of the critical pile d [L] (critical)")
-    p.add_argument("--t-max", type=float, help="last event time to list [T]")
+    p.add_argument(
+        "--d", type=float, help="size of the critical pile d > 0 [L] (critical)"
+    )
+    p.add_argument("--t-max", type=float, help="last event time to list, > 0 [T]")
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p.set_defaults(func=_run_exact)
 
@@ -59,6 +61,11 @@ def _exact_report(args) -> dict:
     from .params import Material
 
     material = Material(v=args.v, v_u=args.v_u, theta_f=args.theta_f)
+    # t = 0 is a valid time for the library, but an empty listing is no answer.
+    if args.t_max is not None and not args.t_max > 0:
+        raise CliError(
+            f"--t-max = {args.t_max!r}; it must be > 0 (the last event time to list)"
+        )
     report: dict = {
         "case": args.case,
         "material": {"v": material.v, "v_u": material.v_u, "theta_f": material.theta_f},
@@ -103,6 +110,13 @@ def _exact_report(args) -> dict:
     else:
         if args.d is None:
             raise CliError("--d is required for the 'critical' case")
+        if args.d == 0:
+            # The closed form holds, but every event pair collapses (t1- = t1, ...):
+            # the listing of case (i) says the same without the doubled rows.
+            raise CliError(
+                "--d = 0.0: a critical pile of size 0 is the empty bed; use "
+                "'heapflow exact empty' (allowed: --d > 0)"
+            )
         sol = exact.critical_pile(material, args.r0, args.d)
         t_max = args.t_max if args.t_max is not None else sol.event_time("t8")
         report["inflow"] = {"r0": sol.r0}
@@ -137,7 +151,7 @@ def _fmt(x: float) -> str:
 
 
 def _table(headers: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
-    widths = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(headers)]
+    widths = [max([len(h), *(len(r[i]) for r in rows)]) for i, h in enumerate(headers)]
     lines = ["  ".join(h.ljust(w) for h, w in zip(headers, widths, strict=True))]
     lines.append("  ".join("-" * w for w in widths))
     lines += [
@@ -300,16 +314,35 @@ def _add_explore(sub) -> None:
         ),
     )
     p.add_argument(
-        "--port", type=int, default=5006, help="TCP port (default 5006; 0: any free)"
+        "--port", type=_port, default=5006, help="TCP port (default 5006; 0: any free)"
     )
     p.add_argument("--show", action="store_true", help="open a browser tab")
     p.set_defaults(func=_run_explore)
 
 
+def _port(text: str) -> int:
+    """A TCP port number for argparse: an integer in 0-65535."""
+    try:
+        port = int(text)
+    except ValueError:
+        port = -1
+    if not 0 <= port <= 65535:
+        raise argparse.ArgumentTypeError(
+            f"invalid port {text!r}; allowed: an integer 0-65535 (0: any free port)"
+        )
+    return port
+
+
 def _run_explore(args) -> int:
     from .web import serve
 
-    serve(port=args.port, show=args.show)
+    try:
+        serve(port=args.port, show=args.show)
+    except OSError as exc:
+        # A busy or privileged port: the user's choice, not a bug.
+        raise CliError(
+            f"{exc.strerror or exc}; choose another --port (0: any free port)"
+        ) from None
     return 0
 
 

@@ -13,8 +13,9 @@ A config file has one table per dataclass::
     [model]      exchange, gamma, velocity, g, geometry,  -> Model (optional; the
                  feed_radius, far_wall                      paper's model if absent)
 
-Unknown keys, wrong types, missing tables and invalid values all raise
-:class:`ConfigError` (a ValueError) with one line naming the key. The physical
+Unknown keys, wrong types, missing tables, invalid values and a pile beyond
+``[model] far_wall`` all raise :class:`ConfigError` (a ValueError) with one line
+naming the key. The physical
 defaults live in :mod:`heapflow.params`; the solver and output defaults here.
 """
 
@@ -208,8 +209,20 @@ class Config:
     output: OutputSpec = field(default_factory=OutputSpec)
     model: Model = field(default_factory=Model)
 
+    def __post_init__(self) -> None:
+        # The pile against the far wall is checked by Problem, across two tables: do
+        # it here, so that load_config can name the file. (The exact method against
+        # grid-only model options is left to solve: `run --method` changes the method
+        # after loading.)
+        try:
+            self.problem  # noqa: B018
+        except ValueError as exc:
+            where = "[initial] with [model] far_wall: " if self.model.far_wall else ""
+            raise ConfigError(f"{where}{exc}") from None
+
     @property
     def problem(self) -> Problem:
+        """The :class:`~heapflow.Problem` of the material, inflow, pile and model."""
         return Problem(
             material=self.material,
             inflow=self.inflow,
@@ -300,6 +313,12 @@ def _kinded(where: str, kinds, table: Mapping) -> Any:
             + ", ".join(map(repr, kinds))
         )
     kind = table["kind"]
+    if not isinstance(kind, str):
+        # A list or table is unhashable: `in kinds` would raise a TypeError.
+        raise ConfigError(
+            f"[{where}] kind = {kind!r} must be a string; allowed: "
+            + ", ".join(map(repr, kinds))
+        )
     if kind not in kinds:
         raise ConfigError(
             f"[{where}] kind = {kind!r}; allowed: " + ", ".join(map(repr, kinds))
@@ -449,7 +468,7 @@ def config_fields(data: Mapping[str, Any]) -> dict[str, str]:
             table = data.get(name, {})
             kind = table.get("kind") if isinstance(table, Mapping) else None
             out[f"{name}.kind"] = "str"
-            if kind in kinds:
+            if isinstance(kind, str) and kind in kinds:
                 out.update({f"{name}.{k}": t for k, t in kinds[kind][1].items()})
         else:
             out.update({f"{name}.{k}": t for k, t in _PLAIN[name][1].items()})
@@ -505,6 +524,11 @@ def load_config(path: str | Path, overrides: Sequence[str] = ()) -> Config:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise ConfigError(f"cannot read {str(path)!r}: {exc.strerror}") from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError(
+            f"cannot read {str(path)!r}: byte {exc.object[exc.start]:#04x} at offset "
+            f"{exc.start} is not UTF-8; a config file must be UTF-8 TOML text"
+        ) from None
     try:
         return loads_config(text, overrides)
     except ConfigError as exc:

@@ -2,11 +2,21 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import math
+from collections.abc import Callable, Collection, Mapping
 
 import numpy as np
 
+from ..params import Material
 from ..profiles import PiecewiseLinear
+
+#: Range of the inputs and derived scales the closed forms accept. Their formulas
+#: multiply several scales and square event times (Eq. e7, the event look-up), so
+#: beyond it NumPy overflows to inf or underflows to 0 without an error.
+SCALE_MIN, SCALE_MAX = 1e-50, 1e50
+#: Most events (or front intervals) one call lists: a t_max far beyond the layer
+#: time would otherwise loop for ever.
+MAX_EVENTS = 100_000
 
 
 def check_t(t, name: str = "t") -> np.ndarray:
@@ -30,6 +40,69 @@ def check_x(x, name: str = "x") -> np.ndarray:
             "(the wall is at x = 0, the pile at x < 0)"
         )
     return arr
+
+
+def material_inputs(material: Material) -> dict[str, float]:
+    """The material's fields by the names its own errors use."""
+    return {
+        "Material.v": material.v,
+        "Material.v_u": material.v_u,
+        "Material.theta_f": material.theta_f,
+    }
+
+
+def check_scales(
+    inputs: Mapping[str, float],
+    scales: Mapping[str, Callable[[], float]],
+    zero_ok: Collection[str] = (),
+) -> None:
+    """Refuse inputs, or derived scales, outside [SCALE_MIN, SCALE_MAX].
+
+    Parameters
+    ----------
+    inputs : mapping
+        Input name -> value (> 0, or >= 0 for the names in ``zero_ok``).
+    scales : mapping
+        Description of a derived scale (name and formula) -> function computing it.
+    zero_ok : collection of str
+        Inputs that may be exactly 0.
+
+    Raises
+    ------
+    ValueError
+        Naming the input, or the scale and every input, with the allowed range.
+    """
+    allowed = f"[{SCALE_MIN:g}, {SCALE_MAX:g}]"
+    for name, value in inputs.items():
+        if name in zero_ok and value == 0.0:
+            continue
+        if not SCALE_MIN <= value <= SCALE_MAX:
+            zero = " or 0" if name in zero_ok else ""
+            raise ValueError(
+                f"{name} = {value!r}; the closed forms need it in {allowed}{zero} "
+                "(beyond, their scales overflow floating point)"
+            )
+    for name, scale in scales.items():
+        try:
+            with np.errstate(all="ignore"):
+                value = float(scale())
+        except (OverflowError, ZeroDivisionError):
+            value = math.inf
+        if not SCALE_MIN <= value <= SCALE_MAX:
+            given = ", ".join(f"{k} = {v!r}" for k, v in inputs.items())
+            raise ValueError(
+                f"{name} = {value:g} for {given}; the closed forms need it in "
+                f"{allowed}: bring the inputs closer to order one"
+            )
+
+
+def check_t_max(t_max: float, limit: float, what: str = "events") -> None:
+    """Refuse a ``t_max`` beyond ``limit``, the time of the MAX_EVENTS-th event."""
+    if t_max > limit:
+        raise ValueError(
+            f"t_max = {t_max!r} would list more than {MAX_EVENTS} {what}; allowed: "
+            f"t_max <= {limit:.6g}"
+        )
 
 
 def check_scalar_t(t, name: str = "t") -> float:

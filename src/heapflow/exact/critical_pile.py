@@ -44,8 +44,18 @@ from ..physics import (
     time_scale,
 )
 from ..profiles import PiecewiseLinear
-from ._common import check_scalar_t, check_t, check_x, pile_profile, quadratic_index
-from .empty_constant import EmptyConstant
+from ._common import (
+    MAX_EVENTS,
+    check_scalar_t,
+    check_scales,
+    check_t,
+    check_t_max,
+    check_x,
+    material_inputs,
+    pile_profile,
+    quadratic_index,
+)
+from .empty_constant import EmptyConstant, case_i_scales
 
 __all__ = ["CriticalPileSolution", "critical_pile"]
 
@@ -202,6 +212,7 @@ class CriticalPileSolution:
         Motionless while a critical-slope step climbs uphill (kind STEP after t1-).
         """
         t_max = check_scalar_t(t_max, "t_max")
+        check_t_max(t_max, self._t_max_limit(), "front intervals")
         v, vu, _, _ = self._consts()
         out = []
         start, m = 0.0, 0
@@ -317,16 +328,30 @@ class CriticalPileSolution:
         return sorted(out)
 
     # ---------------------------------------------------------------- events
+    def _t_max_limit(self) -> float:
+        """Time by which MAX_EVENTS events have happened (two labels per index)."""
+        return self.event_time(f"t{MAX_EVENTS // 2}")
+
     def events(self, t_max) -> list[Event]:
-        """Every labelled event with t <= t_max, sorted in time (Fig. 6)."""
+        """Every labelled event with t <= t_max, sorted in time (Fig. 6).
+
+        Events at the same instant keep their causal order: t_{2m}^- before t_{2m},
+        the front stops (t_{2m+1}^-) before it restarts (t_{2m+1}); for d = 0 each
+        pair coincides, as in case (i).
+        """
         t_max = check_scalar_t(t_max, "t_max")
+        check_t_max(t_max, self._t_max_limit())
         out: list[Event] = []
         lw = self.layer_width
         t = float(self._t_odd(0))
         if t <= t_max:
+            # 0.0 - d: the pile's foot, never -0.0 for d = 0
             out.append(
                 Event(
-                    t=t, x=-self.d, kind=EventKind.FRONT_REACHES_PILE_BREAK, label="t-1"
+                    t=t,
+                    x=0.0 - self.d,
+                    kind=EventKind.FRONT_REACHES_PILE_BREAK,
+                    label="t-1",
                 )
             )
         m = 0
@@ -382,7 +407,9 @@ class CriticalPileSolution:
                     )
                 )
             m += 1
-        out.sort(key=lambda e: (e.t, e.label))
+        # A stable sort on t alone: ties stay in the causal order they were made in
+        # (sorting by label put "t1" (restarts) before "t1-" (stops)).
+        out.sort(key=lambda e: e.t)
         return out
 
     # ----------------------------------------------------------- asymptotics
@@ -418,6 +445,12 @@ def critical_pile(
     d : float or CriticalPile
         Horizontal size of the initial critical pile [L], >= 0.
 
+    Raises
+    ------
+    ValueError
+        A bad input, or an input or derived scale outside [1e-50, 1e50] (the
+        message names it).
+
     References
     ----------
     Dorogovtsev & Mendes, Sec. III, Eqs. (e13001)-(e13005); ERRATA 1, 2, 11, 12.
@@ -428,4 +461,17 @@ def critical_pile(
     if inflow.r0 <= 0.0:
         raise ValueError(f"r0 = {inflow.r0!r}; the closed forms need r0 > 0")
     pile = d if isinstance(d, CriticalPile) else CriticalPile(d=d)
-    return CriticalPileSolution(material, inflow.r0, pile.d)
+    sol = CriticalPileSolution(material, inflow.r0, pile.d)
+    scales = case_i_scales(material, inflow.r0)
+    if pile.d > 0.0:
+        # d = 0 is the empty bed of case (i): tau = t_-1 = 0 are exact zeros there.
+        scales["the motionless interval tau = (v + v_u) d / (v v_u)"] = lambda: (
+            sol.motionless_interval
+        )
+        scales["the first event time t_-1 = d / v"] = lambda: pile.d / material.v
+    check_scales(
+        {**material_inputs(material), "r0": inflow.r0, "CriticalPile.d": pile.d},
+        scales,
+        zero_ok=("CriticalPile.d",),
+    )
+    return sol

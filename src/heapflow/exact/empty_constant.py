@@ -18,7 +18,17 @@ from ..events import Event, EventKind, FrontKind
 from ..params import ConstantInflow, Material
 from ..physics import deposit_slope, layer_thickness, layer_width, time_scale
 from ..profiles import PiecewiseLinear
-from ._common import check_scalar_t, check_t, check_x, pile_profile, quadratic_index
+from ._common import (
+    MAX_EVENTS,
+    check_scalar_t,
+    check_scales,
+    check_t,
+    check_t_max,
+    check_x,
+    material_inputs,
+    pile_profile,
+    quadratic_index,
+)
 
 __all__ = ["EmptyConstant", "empty_constant"]
 
@@ -120,6 +130,7 @@ class EmptyConstant:
     ) -> list[tuple[float, float, float, FrontKind]]:
         """Intervals (t_start, t_end, velocity, kind) of the front up to ``t_max``."""
         t_max = check_scalar_t(t_max, "t_max")
+        check_t_max(t_max, float(self.event_time(MAX_EVENTS)), "front intervals")
         v, vu, _, _ = self._consts()
         out = []
         m = 0
@@ -249,6 +260,7 @@ class EmptyConstant:
     def events(self, t_max) -> list[Event]:
         """Every event with t <= t_max, labelled "t1", "t2", ... as in Fig. 2."""
         t_max = check_scalar_t(t_max, "t_max")
+        check_t_max(t_max, float(self.event_time(MAX_EVENTS)))
         out: list[Event] = []
         n = 1
         while True:
@@ -329,6 +341,12 @@ def empty_constant(material: Material, r0: float | ConstantInflow) -> EmptyConst
         Event times (Eq. e7), front (Eq. e6), profiles (Eqs. e3, e9, e10), wall height
         (Eq. e11), slopes (Eqs. e12, e131) and asymptotes (Eqs. e13, e132).
 
+    Raises
+    ------
+    ValueError
+        A bad input, or an input or derived scale outside [1e-50, 1e50] (the
+        message names it).
+
     References
     ----------
     Dorogovtsev & Mendes, Phys. Rev. E 61, 2909 (2000), Sec. II A.
@@ -338,4 +356,21 @@ def empty_constant(material: Material, r0: float | ConstantInflow) -> EmptyConst
     inflow = r0 if isinstance(r0, ConstantInflow) else ConstantInflow(r0=r0)
     if inflow.r0 <= 0.0:
         raise ValueError(f"r0 = {inflow.r0!r}; the closed forms need r0 > 0")
+    check_scales(
+        {**material_inputs(material), "r0": inflow.r0},
+        case_i_scales(material, inflow.r0),
+    )
     return EmptyConstant(material, inflow.r0)
+
+
+def case_i_scales(material: Material, r0: float) -> dict:
+    """The derived scales of case (i), for :func:`~._common.check_scales`."""
+    return {
+        "the layer width L = (v + v_u) r0 / (v_u theta_f)": lambda: layer_width(
+            material, r0
+        ),
+        "the layer thickness (v + v_u) r0 / v_u": lambda: layer_thickness(material, r0),
+        "the time scale t2 = (v + v_u)^2 r0 / (v v_u^2 theta_f)": lambda: time_scale(
+            material, r0
+        ),
+    }

@@ -14,7 +14,14 @@ import numpy as np
 from ..events import Event, FrontKind
 from ..params import LinearInflow, Material
 from ..profiles import PiecewiseLinear
-from ._common import check_scalar_t, check_t, check_x, pile_profile
+from ._common import (
+    check_scalar_t,
+    check_scales,
+    check_t,
+    check_x,
+    material_inputs,
+    pile_profile,
+)
 
 __all__ = ["EmptyLinear", "empty_linear"]
 
@@ -140,6 +147,12 @@ def empty_linear(material: Material, v0: float | LinearInflow) -> EmptyLinear:
     v0 : float or LinearInflow
         Growth rate of the incoming thickness [L/T], > 0.
 
+    Raises
+    ------
+    ValueError
+        A bad input, or an input or derived scale outside [1e-50, 1e50] (the
+        message names it).
+
     References
     ----------
     Dorogovtsev & Mendes, Sec. II B, Eqs. (i1)-(i5); ERRATA 6 for Eq. (i2).
@@ -147,4 +160,14 @@ def empty_linear(material: Material, v0: float | LinearInflow) -> EmptyLinear:
     if not isinstance(material, Material):
         raise ValueError(f"material = {material!r}; a heapflow.Material is required")
     inflow = v0 if isinstance(v0, LinearInflow) else LinearInflow(v0=v0)
-    return EmptyLinear(material, inflow.v0)
+    sol = EmptyLinear(material, inflow.v0)
+    check_scales(
+        {**material_inputs(material), "v0": inflow.v0},
+        {
+            "the front speed v_d (Eq. i2)": lambda: sol.front_speed,
+            "v0* = v v_u theta_f / (v + 2 v_u) (Eq. i5)": lambda: sol.critical_rate,
+            "the static slope v_u theta_f / (v_d + v_u)": lambda: sol.static_slope,
+            "the rolling slope v0 / v_d": lambda: sol.rolling_slope,
+        },
+    )
+    return sol

@@ -761,20 +761,38 @@ def serve(port: int = 0, *, show: bool = False, address: str = "127.0.0.1") -> N
         Open a browser tab.
     address : str
         Interface to listen on; the loopback interface by default.
+
+    Raises
+    ------
+    ValueError
+        A port that is not an integer in 0-65535.
+    OSError
+        The port cannot be listened on (in use, privileged, bad address); the
+        message names the address and the port.
     """
-    if not port:
-        port = free_port(address)
-    server = pn.serve(
-        {"/": create_app},
-        port=port,
-        address=address,
-        websocket_origin=[f"{address}:{port}", f"localhost:{port}"],
-        show=False,
-        start=False,
-        title="heapflow explore",
-        threaded=False,
-        verbose=False,
-    )
+    if isinstance(port, bool) or not isinstance(port, int) or not 0 <= port <= 65535:
+        raise ValueError(
+            f"port = {port!r}; allowed: an integer 0-65535 (0: any free port)"
+        )
+    try:
+        if not port:
+            port = free_port(address)
+        server = pn.serve(
+            {"/": create_app},
+            port=port,
+            address=address,
+            websocket_origin=[f"{address}:{port}", f"localhost:{port}"],
+            show=False,
+            start=False,
+            title="heapflow explore",
+            threaded=False,
+            verbose=False,
+        )
+    except OSError as exc:
+        # Tornado binds in pn.serve; its error names neither the address nor the port.
+        raise OSError(
+            exc.errno, f"cannot listen on {address}:{port}: {exc.strerror or exc}"
+        ) from None
     url = f"http://{address}:{server.port}/"
     print(f"heapflow explore: serving on {url}  (Ctrl-C to stop)", flush=True)
     if show:

@@ -1,0 +1,79 @@
+"""One-line errors, exit code 2 and nothing left behind: `explore` ports, `sweep`."""
+
+from __future__ import annotations
+
+import socket
+import subprocess
+import sys
+
+import pytest
+
+from heapflow.cli import main
+from heapflow.config import default_config_text
+
+
+def run(capsys, *argv):
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def assert_one_line(err: str, *words: str) -> None:
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, lines
+    assert lines[0].startswith("heapflow: error:")
+    assert "Traceback" not in err
+    for word in words:
+        assert word in lines[0], lines[0]
+
+
+@pytest.mark.parametrize("port", ["-1", "70000", "65536", "http", "5006.5"])
+def test_explore_refuses_bad_ports_when_parsing(capsys, port):
+    # Refused by argparse: nothing is imported or served.
+    code, out, err = run(capsys, "explore", "--port", port)
+    assert code == 2 and out == ""
+    assert_one_line(err, "--port", repr(port), "0-65535")
+
+
+def test_explore_on_a_busy_port_is_one_line():
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as busy:
+        busy.bind(("127.0.0.1", 0))
+        busy.listen()
+        port = busy.getsockname()[1]
+        # A subprocess with a timeout: were the port not busy, it would serve.
+        proc = subprocess.run(
+            [sys.executable, "-m", "heapflow.cli", "explore", "--port", str(port)],
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
+    assert proc.returncode == 2
+    assert_one_line(proc.stderr, f"127.0.0.1:{port}", "--port")
+
+
+# Only values that fail fast even unchecked: a regression must not start a server.
+@pytest.mark.parametrize("port", [-1, 70000, "5006"])
+def test_serve_refuses_bad_ports(port):
+    pytest.importorskip("panel")
+    from heapflow.web.app import serve
+
+    with pytest.raises(ValueError, match=r"port = .*0-65535"):
+        serve(port=port)
+
+
+def test_sweep_with_a_list_kind_is_one_line(tmp_path, capsys):
+    text = default_config_text("empty").replace(
+        'kind = "constant"', 'kind = ["constant"]', 1
+    )
+    path = tmp_path / "sw.toml"
+    path.write_text(
+        text + '\n[sweep]\nmetrics = ["front"]\n[sweep.vary]\n"inflow.r0" = [0.1]\n'
+    )
+    before = set(tmp_path.iterdir())
+    code, out, err = run(
+        capsys, "sweep", str(path), "--workers", "1", "--no-progress", "--out",
+        str(tmp_path / "o"),
+    )  # fmt: skip
+    assert code == 2 and out == ""
+    assert_one_line(err, "sw.toml", "[inflow] kind", "'constant'")
+    assert set(tmp_path.iterdir()) == before

@@ -553,6 +553,31 @@ def test_case_ii_with_slow_uphill_waves_stays_exact(v_u, r0, d):
         assert run.front(t) == pytest.approx(float(closed.front(t)), rel=1e-9)
 
 
+@pytest.mark.parametrize("lam", [1e-6, 1e-3, 1e3, 1e6])
+@pytest.mark.parametrize(
+    "initial", [hf.EmptyBed(), hf.CriticalPile(d=1.0)], ids=["empty", "critical"]
+)
+def test_the_solver_does_not_depend_on_the_unit_of_length(lam, initial):
+    # x, r, h, t -> lam x, lam r, lam h, lam t leaves Eq. (e1) unchanged (v fixed).
+    # Tolerances tied to 1 rather than to the pile stopped a 1e6-long pile on r < 0.
+    material = hf.Material(v_u=1.0)
+    base = hf.Problem(material=material, initial=initial)
+    d = getattr(initial, "d", 0.0)
+    scaled = hf.Problem(
+        material=material,
+        inflow=hf.ConstantInflow(r0=0.1 * lam),
+        initial=hf.CriticalPile(d=d * lam) if d else initial,
+    )
+    t_end = 60.0
+    a, b = run_exact(base, t_end), run_exact(scaled, t_end * lam)
+    assert [e.kind for e in b.events] == [e.kind for e in a.events]
+    for t in np.linspace(0.5, t_end, 13):
+        assert b.front(t * lam) / lam == pytest.approx(a.front(t), rel=1e-9, abs=1e-12)
+        r, h = b.state(t * lam)
+        poured = scaled.initial_mass() + float(scaled.poured(t * lam))
+        assert r.integral() + h.integral() == pytest.approx(poured, rel=1e-10)
+
+
 def test_a_run_that_loses_grains_is_refused(monkeypatch):
     # The safety net under every transition: a defect above 1e-8 is an error, not
     # a result. Simulate a transition that loses grains by shrinking one profile.

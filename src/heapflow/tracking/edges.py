@@ -83,7 +83,7 @@ class EdgeRules:
         hx = seg.h.sx
         r_x = seg.q.sx - self.k * hx
         jumping = up.mode == "tail jump" and self._r_at(seg, xu, t) > 1e-12 * (
-            1.0 + abs(seg.q.at(xu, t))
+            self.scale_v + abs(seg.q.at(xu, t))
         )
         if hx > self.th * (1 + 1e-9) or jumping:
             # Where the layer erodes, r grows along every characteristic that leaves
@@ -186,7 +186,7 @@ class EdgeRules:
         first = w[1][0]
         xc = w[0].x(t)
         q = first.q
-        if self._r_at(first, xc, t) <= 1e-12 * (1.0 + abs(q.at(xc, t))):
+        if self._r_at(first, xc, t) <= 1e-12 * (self.scale_v + abs(q.at(xc, t))):
             return False
         freeze = (q.sx + q.st / self.vu) / self.k
         w[0] = Edge(xc, t, self.vu, "cliff", q.at(xc, t) / self.k, freeze)
@@ -212,7 +212,7 @@ class EdgeRules:
             # With that h, r would fall below zero uphill of the wall: the layer
             # does not reach it. With r = 0 arriving, the edge simply climbs back
             # (its speed -v + v_u (theta_f - h_x)/r_x is then >= 0); a jump cannot.
-            if self._r_at(first, xw, t) > 1e-12 * (1.0 + abs(q.at(xw, t))):
+            if self._r_at(first, xw, t) > 1e-12 * (self.scale_v + abs(q.at(xw, t))):
                 w[0] = Edge(xw, t, self.vu, "cliff", q.at(xw, t) / self.k)
                 return self._rebuild_cliff(w, t)
             return False

@@ -37,6 +37,7 @@ from ..params import (
     Problem,
     TableInflow,
 )
+from ..physics import layer_width
 from .edges import UNSUPPORTED, EdgeRules
 from .state import Edge, Lin, Node, Region, Segment, Static, rolling_h, rolling_q
 from .view import Snapshot, StateView
@@ -86,12 +87,28 @@ class ExactRun(EdgeRules, StateView):
             )
         far = problem.model.far_wall
         self.x_wall = None if far is None else -float(far)  # the silo's far wall
-        self.scale_x = max(1.0, max(abs(x) for x in xs))
+        # Length scale of the position tolerances: the pile, or the layers it will
+        # grow (Eq. e8) when they are larger; it follows the foot as the pile spreads
+        # (_run). Without the layer width a pile 1e6 long kept 1e-12 as its absolute
+        # tolerance, below round-off, and stopped on an r < 0 inconsistency.
+        width = layer_width(m, r_max) if r_max > 0.0 else 0.0
+        self.scale_x = max(1.0, max(abs(x) for x in xs), width)
+        rolling = problem.initial_rolling()
+        self.scale_r = max([r_max] + (list(rolling[1]) if rolling else []))
         self.snapshots: list[Snapshot] = []
         self.starts: list[float] = []
         self.events: list[Event] = []
         self._stopped_once = False
         self._run(Static(tuple(xs), tuple(hs)))
+
+    @property
+    def scale_v(self) -> float:
+        """Scale of r, h and q [L] for their tolerances: the inflow and the pile.
+
+        Values are compared to 1e-9 or 1e-12 of it, not of 1: a pile 1e6 long has
+        round-off errors near 1e-9 in q at its foot.
+        """
+        return self.scale_r + self.th * self.scale_x
 
     def _inflow_piece(self, t: float) -> tuple[float, float]:
         """(r0(t), dr0/dt) on the inflow piece that starts at t [L, L/T]."""
@@ -192,6 +209,7 @@ class ExactRun(EdgeRules, StateView):
                 raise ValueError(what)
             # Positions grow like sqrt(t): the tolerance follows the pile's extent.
             extent = max(self.scale_x, -self._foot(t_next, static, regions))
+            self.scale_x = extent
             tol = 1e-12 * extent
             if t_next <= t:
                 tol = 1e-9 * extent  # no progress in floating point: below round-off
@@ -565,7 +583,7 @@ class ExactRun(EdgeRules, StateView):
         for reg in regs:
             bounds = [reg.lower.x(t)] + [n.x(t) for n in reg.nodes]
             for seg, x in zip(reg.segments, bounds, strict=True):
-                if self._r_at(seg, x, t) < -1e-9 * (1.0 + abs(seg.q.at(x, t))):
+                if self._r_at(seg, x, t) < -1e-9 * (self.scale_v + abs(seg.q.at(x, t))):
                     raise ValueError(
                         f"method='exact': internal inconsistency at t = {t!r}, "
                         f"x = {x!r} (r < 0); please report this case and use "
@@ -621,7 +639,7 @@ class ExactRun(EdgeRules, StateView):
                 if len(segs) == 1:
                     if lo.speed > 0.0:  # a climbing edge (a cliff) reached the top
                         if up is not None and self._r_at(segs[0], pos[0], t) > 1e-9 * (
-                            1.0 + abs(segs[0].q.at(pos[0], t))
+                            self.scale_v + abs(segs[0].q.at(pos[0], t))
                         ):
                             raise ValueError(
                                 f"method='exact': at t = {t!r} a tail meets the cliff "
@@ -637,7 +655,7 @@ class ExactRun(EdgeRules, StateView):
                     j = 0 if i == 0 else len(nodes) - 1
                     xn = pos[j + 1]
                     dh = segs[j + 1].h.at(xn, t) - segs[j].h.at(xn, t)
-                    if abs(dh) > 1e-9 * (1.0 + abs(segs[j].h.at(xn, t))):
+                    if abs(dh) > 1e-9 * (self.scale_v + abs(segs[j].h.at(xn, t))):
                         raise ValueError(
                             f"method='exact': at t = {t!r}, x = {xn!r} an edge of the "
                             "rolling layer meets a step of h (in a silo: the one the "
@@ -720,7 +738,7 @@ class ExactRun(EdgeRules, StateView):
                 continue
             for j, x in ((i - 1, a), (i + 1, b)):
                 if 0 <= j < len(segs) and abs(segs[j].h.at(x, t) - seg.h.at(x, t)) > (
-                    1e-9 * (1.0 + abs(seg.h.at(x, t)))
+                    1e-9 * (self.scale_v + abs(seg.h.at(x, t)))
                 ):
                     raise ValueError(
                         f"method='exact': at t = {t!r}, x = {x!r} an edge of the "
@@ -778,7 +796,7 @@ class ExactRun(EdgeRules, StateView):
                 and self._r_at(segs[j + 1], mid_r, t) > 1e-8 * scale
             ):
                 h_l, h_r = segs[i].h.at(x, t), segs[j + 1].h.at(x, t)
-                if abs(h_l - h_r) > 1e-9 * (1.0 + abs(h_l)):
+                if abs(h_l - h_r) > 1e-9 * (self.scale_v + abs(h_l)):
                     raise ValueError(
                         f"method='exact': at t = {t!r}, x = {x!r} an edge of the "
                         "rolling layer meets a step of h (in a silo: the one the far "

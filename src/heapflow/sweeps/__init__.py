@@ -115,15 +115,55 @@ def _check_libraries() -> None:
         )
 
 
-def _check_out(out: Path) -> Path:
-    if out.exists() and not out.is_dir():
+def _check_out(out: Any) -> Path:
+    """The output folder, checked for use; nothing is left behind by the check.
+
+    An existing folder is fine (its finished runs are reused); otherwise its parent
+    must exist. ``os.access`` is not enough: it says yes to root everywhere, /proc
+    included, and knows nothing of read-only mounts. So a folder is made and
+    removed where the sweep will write, and the OS's refusal is the error.
+    """
+    if not isinstance(out, str | os.PathLike):
+        raise SweepError(f"--out {out!r}: a folder path (str or Path) is required")
+    if not str(os.fspath(out)).strip():
+        # Path("") is ".": the files would land in the working directory.
+        raise SweepError(f"--out {str(out)!r}: an empty path; give a folder name")
+    path = Path(out)
+    if path.exists() and not path.is_dir():
         raise SweepError(f"--out {str(out)!r} exists and is not a directory")
-    parent = out.absolute().parent
-    if not parent.is_dir():
-        raise SweepError(f"--out {str(out)!r}: the parent {str(parent)!r} is missing")
-    if not os.access(parent, os.W_OK | os.X_OK):
-        raise SweepError(f"--out {str(out)!r}: {str(parent)!r} is not writable")
-    return out
+    where = path if path.is_dir() else path.absolute().parent
+    if not where.is_dir():
+        raise SweepError(f"--out {str(out)!r}: the parent {str(where)!r} is missing")
+    try:
+        os.rmdir(tempfile.mkdtemp(prefix=".heapflow-check-", dir=where))
+    except OSError as exc:
+        reason = exc.strerror or type(exc).__name__
+        raise SweepError(
+            f"--out {str(out)!r}: cannot create a folder in {str(where)!r} ({reason})"
+        ) from None
+    return path
+
+
+def _prepare(folder: Path, keep_fields: bool, sweep_text: str | None) -> None:
+    """Create the output folder's layout; a refusal of the OS is a one-line
+    SweepError, and a folder made here is removed again then."""
+    from .execute import _atomic_write_text
+
+    made = not folder.exists()
+    try:
+        (folder / "runs").mkdir(parents=True, exist_ok=True)
+        if keep_fields:
+            (folder / "fields").mkdir(exist_ok=True)
+        if sweep_text is not None:
+            _atomic_write_text(folder / "sweep.toml", sweep_text)
+    except OSError as exc:
+        if made:
+            shutil.rmtree(folder, ignore_errors=True)
+        reason = exc.strerror or type(exc).__name__
+        where = exc.filename or folder
+        raise SweepError(
+            f"--out {str(folder)!r}: cannot write {str(where)!r} ({reason})"
+        ) from None
 
 
 def _done(
@@ -159,8 +199,8 @@ def run_spec(
     Raises
     ------
     SweepError
-        Before anything runs: an unusable output folder, an unreachable
-        scheduler, missing libraries.
+        Before anything runs: an output folder that cannot be created (or an
+        empty name), a malformed or unreachable scheduler, missing libraries.
     KeyboardInterrupt
         After Ctrl-C, once the pending work is cancelled and the results of the
         finished runs are written.
@@ -173,7 +213,7 @@ def run_spec(
     if spec.keep_fields and out is None:
         raise SweepError("keep_fields = true needs an output folder (out=...)")
     if out is not None:
-        folder = _check_out(Path(out))
+        folder = _check_out(out)
         temporary = False
     else:
         folder = Path(tempfile.mkdtemp(prefix="heapflow-sweep-"))
@@ -194,11 +234,7 @@ def run_spec(
         computed = failed_now = 0
         interrupted = False
         try:
-            (folder / "runs").mkdir(parents=True, exist_ok=True)
-            if spec.keep_fields:
-                (folder / "fields").mkdir(exist_ok=True)
-            if sweep_text is not None:
-                execute._atomic_write_text(folder / "sweep.toml", sweep_text)
+            _prepare(folder, spec.keep_fields, sweep_text)
             if executor is not None:
                 where = executor.description
                 note(
@@ -308,7 +344,7 @@ def sweep(
         ``"event_time"``, ``"n_events"``, ``"cpu_time"``, ...), with options as
         ``{"name": "front_at", "times": [1.0, 2.0]}``, or callables
         ``f(solution) -> float`` named by their ``__name__``.
-    runs : sequence of mappings
+    runs : sequence of mappings, optional
         Explicit runs (path -> value), each crossed with ``vary``.
     mode : {"product", "zip"}
         Cartesian product of the ``vary`` lists, or the lists side by side.
@@ -318,7 +354,8 @@ def sweep(
         Output folder; finished runs there are reused. Default: a temporary folder,
         deleted afterwards (nothing is resumable then).
     scheduler : str, optional
-        Address of a running Dask scheduler, ``tcp://host:port``.
+        Address of a running Dask scheduler, ``tcp://host:port`` (or ``tls://``,
+        ``ws://``, ``wss://``, ``ucx://``, ``inproc://``).
     workers : int, optional
         Worker processes of the local Dask cluster (default: the cores of this
         machine); 1 runs serially in this process, with identical results.
@@ -338,9 +375,10 @@ def sweep(
     Raises
     ------
     SweepError
-        A bad sweep (unknown field, empty list, wrong type, invalid resolved config,
-        unknown metric), an unusable output folder or an unreachable scheduler;
-        raised before anything runs.
+        A ``ValueError``: a bad sweep (an argument of the wrong type, unknown field,
+        empty list, wrong type, NaN, invalid resolved config or problem, unknown
+        metric or option out of range), an output folder that cannot be created,
+        or a malformed or unreachable scheduler; raised before anything runs.
 
     Examples
     --------
@@ -386,7 +424,8 @@ def run_sweep_file(
     path = Path(path)
     spec = load_sweep(path)
     text = path.read_text(encoding="utf-8")
-    folder = Path(out) if out is not None else Path(f"{path.stem}-sweep")
+    # Not Path(out): Path("") is "." and would hide an empty --out from run_spec.
+    folder = out if out is not None else f"{path.stem}-sweep"
     return run_spec(
         spec,
         folder,

@@ -283,16 +283,49 @@ def default_workers() -> int:
         return max(1, os.cpu_count() or 1)
 
 
+#: Address schemes of distributed's comms; a bare ``host:port`` means tcp.
+SCHEMES = ("tcp", "tls", "ws", "wss", "ucx", "inproc")
+
+
+def _address_problem(address: str) -> str | None:
+    """What is wrong with the form of a scheduler address, or None."""
+    scheme, sep, loc = address.partition("://")
+    if not sep:
+        scheme, loc = "tcp", address  # distributed's default scheme
+    if scheme not in SCHEMES:
+        return f"unknown scheme {scheme!r}"
+    if not loc:
+        return "no host"
+    if scheme == "inproc":
+        return None  # inproc://ip/pid/n: no port
+    if loc.startswith("["):  # IPv6: [::1]:8786
+        host, _, rest = loc[1:].partition("]")
+        port = rest[1:] if rest.startswith(":") else None
+    else:
+        host, colon, port = loc.rpartition(":")
+        if not colon:
+            host, port = loc, None
+    if not host or any(c.isspace() or c in "/?#@" for c in host):
+        return f"host {host!r} is not a host name or IP address"
+    if port is None or port == "":
+        return "no port"
+    if not port.isdigit() or not 1 <= int(port) <= 65535:
+        return f"port {port!r} is not a number in 1-65535"
+    return None
+
+
 def check_scheduler(address: str) -> None:
-    """Raise a one-line SweepError if ``address`` is not a scheduler address."""
+    """Raise a one-line SweepError if ``address`` is not a scheduler address.
+
+    Only the form is checked (scheme, host, port), so that a malformed address is
+    refused at once, before anything tries to connect to it.
+    """
+    allowed = "expected tcp://host:port (schemes: " + ", ".join(SCHEMES) + ")"
     if not isinstance(address, str) or not address.strip():
-        raise SweepError(f"--scheduler {address!r}: give an address tcp://host:port")
-    if "://" in address:
-        proto, _, rest = address.partition("://")
-        if proto not in ("tcp", "tls", "inproc", "ucx", "ws", "wss") or not rest:
-            raise SweepError(
-                f"--scheduler {address!r}: expected tcp://host:port (or tls://...)"
-            )
+        raise SweepError(f"--scheduler {address!r}: {allowed}")
+    problem = _address_problem(address)
+    if problem is not None:
+        raise SweepError(f"--scheduler {address!r}: {problem}; {allowed}")
 
 
 def open_executor(
@@ -316,8 +349,9 @@ def open_executor(
     Raises
     ------
     SweepError
-        An unreachable scheduler (the message names the address), a bad worker
-        count, or a scheduler asked for without Dask installed.
+        A malformed or unreachable scheduler address (the message names it), a
+        server there that is not a scheduler, a bad worker count, or a scheduler
+        asked for without Dask installed.
     """
     note = on_note or (lambda text: None)
     if workers is not None and (
@@ -343,19 +377,64 @@ def open_executor(
     return _local_cluster(n)
 
 
+def _identify(address: str, timeout: float) -> str:
+    """The type of the server at ``address`` (``"Scheduler"`` for a scheduler).
+
+    Asked over a bare comm, under one deadline: a ``Client`` that fails to connect
+    stays half-built and, once garbage collected, prints an "Exception ignored"
+    traceback after waiting for its own close; and one connected to a server that
+    never answers (not Dask) waits forever. The comm is run in a thread of its own,
+    so that a caller with a running event loop (Jupyter) is not disturbed.
+    """
+    import asyncio
+    from concurrent.futures import ThreadPoolExecutor
+
+    from distributed.comm import connect
+    from distributed.security import Security
+
+    async def ask() -> Any:
+        args = Security().get_connection_args("client")
+        comm = await connect(address, timeout=timeout, **args)
+        try:
+            await comm.write({"op": "identity", "reply": True})
+            return await comm.read()
+        finally:
+            comm.abort()
+
+    async def bounded() -> Any:
+        return await asyncio.wait_for(ask(), timeout)
+
+    with ThreadPoolExecutor(1, thread_name_prefix="heapflow-probe") as pool:
+        reply = pool.submit(asyncio.run, bounded()).result()
+    if isinstance(reply, Mapping):
+        return str(reply.get("type", "?"))
+    return type(reply).__name__
+
+
 def _connect(address: str, timeout: float) -> DaskExecutor:
     import dask
     from distributed import Client
 
+    def unreachable(exc: BaseException) -> SweepError:
+        reason = " ".join(str(exc).split())
+        if not reason and isinstance(exc, TimeoutError):
+            reason = f"no answer within {timeout:g} s"
+        reason = reason or type(exc).__name__
+        return SweepError(f"cannot reach the Dask scheduler at {address} ({reason})")
+
+    try:
+        kind = _identify(address, timeout)
+    except Exception as exc:  # any failure of the probe means: not reachable
+        raise unreachable(exc) from None
+    if kind != "Scheduler":
+        raise SweepError(
+            f"--scheduler {address}: the server there is a {kind}, not a Dask scheduler"
+        )
     try:
         with dask.config.set({"distributed.comm.timeouts.connect": f"{timeout}s"}):
             client = Client(address, timeout=f"{timeout}s", set_as_default=False)
     except (OSError, TimeoutError, ValueError) as exc:
-        reason = " ".join(str(exc).split()) or type(exc).__name__
-        raise SweepError(
-            f"cannot reach the Dask scheduler at {address} within {timeout:g} s "
-            f"({reason})"
-        ) from None
+        raise unreachable(exc) from None
     return DaskExecutor(client)
 
 

@@ -22,7 +22,20 @@ import numpy as np
 
 from .. import diagnostics
 
-__all__ = ["METRICS", "Metric", "MetricSpec", "metric_columns", "sample_times"]
+__all__ = [
+    "MAX_EVENT_TIMES",
+    "METRICS",
+    "Metric",
+    "MetricSpec",
+    "metric_columns",
+    "sample_times",
+]
+
+#: Largest ``n`` of ``event_time``. Each event is a table column, and a NetCDF
+#: value per run: 10^8 of them kept a one-run sweep busy for minutes. The paper's
+#: runs have tens of events (case (i) to t = 45: 19 exact, a few on the grid), so
+#: a thousand leaves ample room; ``n_events`` counts them all.
+MAX_EVENT_TIMES = 1000
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -42,6 +55,11 @@ class Metric:
         a default of ``...`` means the option is required.
     dim : str or None
         For a series metric, the name of its coordinate (``"t"`` or ``"k"``).
+    limits : mapping of str to int
+        Largest allowed value of an integer option.
+    cone_units, cone_long_name : str or None
+        Units and description on the cone (``model.geometry = "axisymmetric"``),
+        where they differ: grains are volumes there and the front is a radius.
     """
 
     func: Callable[..., float | np.ndarray]
@@ -49,6 +67,18 @@ class Metric:
     long_name: str
     options: Mapping[str, tuple[str, Any]] = field(default_factory=dict)
     dim: str | None = None
+    limits: Mapping[str, int] = field(default_factory=dict)
+    cone_units: str | None = None
+    cone_long_name: str | None = None
+
+    def describe(self, geometry: str = "planar") -> tuple[str, str]:
+        """``(units, long_name)`` for a run of the given ``model.geometry``."""
+        if geometry == "axisymmetric":
+            return (
+                self.cone_units or self.units,
+                self.cone_long_name or self.long_name,
+            )
+        return self.units, self.long_name
 
     def coords(self, options: Mapping[str, Any]) -> tuple[float | int, ...]:
         """The coordinate values of a series metric (empty for a scalar)."""
@@ -157,7 +187,8 @@ def _layer_period(solution, config, window: int | None = None) -> float:
 
 
 def _mass_defect(solution, config) -> float:
-    """Largest |grains present - grains initially present and poured| [L^2]."""
+    """Largest |grains present - grains initially present and poured| [L^2]; a
+    volume [L^3] on the cone."""
     return float(np.max(np.abs(diagnostics.mass_defect(solution))))
 
 
@@ -205,13 +236,19 @@ def _cpu_time(solution, config) -> float:
 
 #: The metrics a sweep file may name, with their units and options.
 METRICS: dict[str, Metric] = {
-    "front": Metric(func=_front, units="L", long_name="foot of the pile at t_end"),
+    "front": Metric(
+        func=_front,
+        units="L",
+        long_name="foot of the pile at t_end",
+        cone_long_name="radius of the foot of the pile at t_end",
+    ),
     "front_at": Metric(
         func=_front_at,
         units="L",
         long_name="foot of the pile at the given times",
         options={"times": ("floats", ...)},
         dim="t",
+        cone_long_name="radius of the foot of the pile at the given times",
     ),
     "wall_height": Metric(
         func=_wall_height, units="L", long_name="static height at the wall at t_end"
@@ -239,6 +276,10 @@ METRICS: dict[str, Metric] = {
         func=_mass_defect,
         units="L^2",
         long_name="largest |grains present - grains initially present and poured|",
+        cone_units="L^3",
+        cone_long_name=(
+            "largest |grains present - grains initially present and poured| (volume)"
+        ),
     ),
     "event_time": Metric(
         func=_event_time,
@@ -246,6 +287,7 @@ METRICS: dict[str, Metric] = {
         long_name="times of the first n events",
         options={"n": ("int", 8)},
         dim="k",
+        limits={"n": MAX_EVENT_TIMES},
     ),
     "n_events": Metric(func=_n_events, units="1", long_name="number of events"),
     "cpu_time": Metric(func=_cpu_time, units="s", long_name="CPU time of the solver"),

@@ -75,12 +75,26 @@ def _coord(values) -> list:
     return [str(list(v)) if isinstance(v, tuple | list) else v for v in values]
 
 
+def _metric_attrs(metric, geometries: list[str]) -> dict[str, str]:
+    """``units`` and ``long_name`` of a metric over runs of these geometries."""
+    described = {g: metric.describe(g) for g in geometries}
+    units = {u for u, _ in described.values()}
+    names = {n for _, n in described.values()}
+    long_name = names.pop() if len(names) == 1 else metric.long_name
+    if len(units) == 1:
+        return {"units": units.pop(), "long_name": long_name}
+    # A sweep over model.geometry: each run's value has its geometry's units.
+    text = ", ".join(f"{u} ({g})" for g, (u, _) in described.items())
+    return {"units": text, "long_name": long_name}
+
+
 def to_dataset(spec: SweepSpec, table):
     """The results of a Cartesian sweep as an ``xarray.Dataset``.
 
     One dimension per varied field (named by its dotted path, in the order of
     ``[sweep.vary]``); a series metric adds one dimension ``<metric>.<dim>``.
-    Every metric variable carries ``units`` and ``long_name``; ``status``, ``hash``
+    Every metric variable carries ``units`` and ``long_name`` (those of the runs'
+    ``model.geometry``: grains are volumes on the cone); ``status``, ``hash``
     and ``elapsed`` are variables too, the base config is an attribute.
 
     Raises
@@ -95,6 +109,7 @@ def to_dataset(spec: SweepSpec, table):
         raise ValueError("only a Cartesian sweep (mode = 'product', no runs) has one")
     dims = [p for p, _ in spec.vary]
     shape = spec.shape
+    geometries = sorted({r.config.model.geometry for r in spec.runs_resolved})
     coords: dict[str, Any] = {p: (p, _coord(v)) for p, v in spec.vary}
     data: dict[str, Any] = {}
     for m in spec.metrics:
@@ -103,8 +118,7 @@ def to_dataset(spec: SweepSpec, table):
         if m.func is not None:
             attrs = {"units": "", "long_name": f"user metric {m.key}"}
         else:
-            metric = METRICS[m.name]
-            attrs = {"units": metric.units, "long_name": metric.long_name}
+            attrs = _metric_attrs(METRICS[m.name], geometries)
         attrs["metric"] = m.key
         if m.func is not None or METRICS[m.name].dim is None:
             data[m.name] = (dims, values[:, 0].reshape(shape), attrs)

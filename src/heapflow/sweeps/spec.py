@@ -171,11 +171,18 @@ def _check_value(where: str, path: str, value: Any, kind: str) -> Any:
     if kind in ("float", "float?") and isinstance(value, float) and math.isnan(value):
         raise SweepError(f"[{where}] {path} = nan; a finite number is required")
     try:
-        return check_field(path, value, kind)
+        checked = check_field(path, value, kind)
     except ConfigError:
         raise SweepError(
             f"[{where}] {path} = {value!r} must be {_KIND_TEXT[kind]}"
         ) from None
+    # NaN slips through every comparison made later (max(times) > t_end, sorted
+    # order), so a list must be refused here.
+    if kind == "floats" and not all(math.isfinite(v) for v in checked):
+        raise SweepError(
+            f"[{where}] {path} = {list(checked)!r} must be a list of finite numbers"
+        )
+    return checked
 
 
 def _plain(value: Any) -> Any:
@@ -244,7 +251,9 @@ def _metric_spec(entry: Any) -> MetricSpec:
             resolved[key] = None
             continue
         kind = "int" if kind == "int?" else kind
-        value = _check_value("sweep.metrics", f"{name}.{key}", options[key], kind)
+        value = _check_value(
+            "sweep.metrics", f"{name}.{key}", _plain(options[key]), kind
+        )
         if kind == "floats":
             if not value:
                 raise SweepError(f"[sweep] metrics: {name}.{key} is empty")
@@ -256,13 +265,23 @@ def _metric_spec(entry: Any) -> MetricSpec:
             raise SweepError(
                 f"[sweep] metrics: {name}.{key} = {value!r}; it must be >= 1"
             )
+        limit = METRICS[name].limits.get(key)
+        if limit is not None and value > limit:
+            raise SweepError(
+                f"[sweep] metrics: {name}.{key} = {value!r}; it must be <= {limit}"
+            )
         resolved[key] = list(value) if isinstance(value, tuple) else value
     return MetricSpec(name=name, options=tuple(sorted(resolved.items())))
 
 
 def _base_document(base: Any) -> dict[str, Any]:
     if isinstance(base, Problem):
-        base = Config(material=base.material, inflow=base.inflow, initial=base.initial)
+        base = Config(
+            material=base.material,
+            inflow=base.inflow,
+            initial=base.initial,
+            model=base.model,
+        )
     if isinstance(base, Config):
         return to_dict(base)
     if isinstance(base, str | Path):
@@ -297,16 +316,16 @@ def make_spec(
     Parameters
     ----------
     base : Problem, Config, mapping or path
-        The base run. A :class:`~heapflow.Problem` takes the default ``[solver]`` and
-        ``[output]`` tables (grid method, t_end = 2); vary ``solver.method`` or
-        ``output.t_end`` to change them.
+        The base run. A :class:`~heapflow.Problem` (its model included) takes the
+        default ``[solver]`` and ``[output]`` tables (grid method, t_end = 2); vary
+        ``solver.method`` or ``output.t_end`` to change them.
     vary : mapping of str to list
         Dotted config paths (``"material.v_u"``) and the values to try.
     metrics : sequence
         Names in :data:`~heapflow.sweeps.metrics.METRICS`, ``{"name": ..., option:
         value}`` mappings, ``(name, options)`` pairs, or callables
         ``f(solution) -> float``.
-    runs : sequence of mappings
+    runs : sequence of mappings, optional
         Explicit runs (path -> value); each is crossed with ``vary``.
     mode : {"product", "zip"}
         Cartesian product of the ``vary`` lists, or the lists side by side.
@@ -320,7 +339,8 @@ def make_spec(
     Raises
     ------
     SweepError
-        One line naming the field at fault.
+        A ``ValueError``: one line naming the argument or field at fault, the
+        value and what is allowed.
     """
     doc = _base_document(base)
     try:
@@ -333,11 +353,27 @@ def make_spec(
         )
     if not isinstance(keep_fields, bool):
         raise SweepError(f"[sweep] keep_fields = {keep_fields!r} must be true or false")
+    if vary is not None and not isinstance(vary, Mapping):
+        raise SweepError(
+            f"vary = {vary!r}; a mapping of dotted config paths to lists of values "
+            "is required, e.g. {'inflow.r0': [0.05, 0.1]}"
+        )
+    runs = () if runs is None else runs
+    if isinstance(runs, Mapping | str) or not isinstance(runs, Iterable):
+        raise SweepError(
+            f"runs = {runs!r}; a list of mappings (dotted config path -> value), one "
+            "per run, is required; for one run give [{...}]"
+        )
+    runs = list(runs)
+    for i, run in enumerate(runs):
+        # Checked before dict(run), which would raise a TypeError of its own.
+        if not isinstance(run, Mapping):
+            raise SweepError(
+                f"runs[{i}] = {run!r}; a mapping of dotted config paths to values "
+                "is required, e.g. {'inflow.r0': 0.1}"
+            )
     vary_in = _flatten("sweep.vary", dict(vary or {}))
     runs_in = [_flatten("sweep.runs", dict(r)) for r in runs]
-    for i, run in enumerate(runs):
-        if not isinstance(run, Mapping):
-            raise SweepError(f"[[sweep.runs]] {i}: {run!r} is not a table")
     if not vary_in and not runs_in:
         raise SweepError(
             "[sweep] has nothing to vary: give [sweep.vary] or [[sweep.runs]]"
@@ -387,8 +423,14 @@ def make_spec(
                 '[sweep] mode = "zip" needs equal lengths; got '
                 + ", ".join(f"{p}: {n}" for p, n in lengths.items())
             )
-    if isinstance(metrics, str):
-        metrics = [metrics]
+    if isinstance(metrics, str | Mapping | MetricSpec) or callable(metrics):
+        metrics = [metrics]  # one metric, given alone
+    if not isinstance(metrics, Iterable):
+        raise SweepError(
+            f"metrics = {metrics!r}; a list of metrics is required: names ("
+            + ", ".join(METRICS)
+            + "), {'name': ..., option: value} mappings or named callables"
+        )
     specs = tuple(_metric_spec(m) for m in metrics)
     names = [m.name for m in specs]
     dup = [n for n in names if names.count(n) > 1]
@@ -463,7 +505,10 @@ def _resolve(doc, vary, runs, mode, metrics) -> tuple[Run, ...]:
         data = _drop_other_kind_keys(doc, data, point)
         try:
             config = from_dict(data)
-        except ConfigError as exc:
+            # The checks across tables (a pile beyond the far wall) are made by
+            # the Problem, which from_dict does not build; a run would fail on them.
+            config.problem  # noqa: B018
+        except ValueError as exc:
             where = ", ".join(f"{p} = {v!r}" for p, v in point.items())
             raise SweepError(f"run {i} ({where}): {exc}") from None
         for m in metrics:

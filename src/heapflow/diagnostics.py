@@ -211,7 +211,8 @@ def wall_height(solution) -> np.ndarray:
 
 
 def mass_defect(solution) -> np.ndarray:
-    """Grains present minus grains initially present and poured, at each time [L^2]."""
+    """Grains present minus grains initially present and poured, at each time [L^2]
+    (a volume, [L^3], on the cone)."""
     return np.asarray(solution.diagnostics["mass_defect"], dtype=float)
 
 

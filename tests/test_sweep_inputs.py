@@ -302,3 +302,21 @@ def test_units_follow_the_geometry(tmp_path):
     assert planar.dataset["mass_defect"].attrs["units"] == "L^2"
     assert planar.dataset["front"].attrs["units"] == "L"
     assert "radius" not in planar.dataset["front"].attrs["long_name"]
+
+
+def test_slope_exponent_measures_the_cone_from_its_feed_ring():
+    # On the cone the front is the foot's radius (> 0): the pile's length is
+    # rho_f - a, not -x_f (which gave NaN on every cone run).
+    import math
+
+    import heapflow as hf
+    from heapflow.sweeps.metrics import METRICS
+
+    func = METRICS["slope_exponent"].func
+    cone = hf.Model(geometry="axisymmetric", feed_radius=0.2)
+    sol = hf.solve(hf.Problem(model=cone), 100.0)
+    assert sol.front[-1] > 0.0
+    a = func(sol, None)
+    assert math.isfinite(a) and a > 0.0  # the slope relaxes towards theta_f
+    planar = func(hf.solve(hf.Problem(), 100.0), None)
+    assert planar == pytest.approx(0.5, abs=0.05)  # Eq. (e13)

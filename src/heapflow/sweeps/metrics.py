@@ -195,7 +195,8 @@ def _mass_defect(solution, config) -> float:
 def _slope_exponent(solution, config, t_min: float | None = None) -> float:
     """Fitted exponent a of the slope relaxation 1 - theta_h / theta_f ~ t^-a [-].
 
-    theta_h is the mean static slope h(0, t) / (-x_f(t)) of the pile; for case (i)
+    theta_h is the mean static slope h(0, t) / (-x_f(t)) of the pile (on the cone,
+    h(0, t) / (rho_f - a): the foot's distance from the feed ring); for case (i)
     it is the slope of Eq. (e12) whenever the whole profile has one slope, and Eq.
     (e13) predicts a = 1/2. The fit is a least-squares line of log(1 - theta_h /
     theta_f) against log t over t >= t_min (default t_end / 10) where the deficit is
@@ -204,10 +205,17 @@ def _slope_exponent(solution, config, t_min: float | None = None) -> float:
     t = np.asarray(solution.t, dtype=float)
     front = np.asarray(solution.front, dtype=float)
     wall = diagnostics.wall_height(solution)
+    model = solution.problem.model
+    # The pile's length from the wall: -x_f, or on the cone (front = the foot's
+    # radius) the foot's distance from the feed ring, rho_f - a.
+    if model.geometry == "axisymmetric":
+        extent = front - float(model.feed_radius)
+    else:
+        extent = -front
     t_min = 0.1 * float(t[-1]) if t_min is None else float(t_min)
-    ok = (t >= t_min) & (t > 0.0) & (front < 0.0)
+    ok = (t >= t_min) & (t > 0.0) & (extent > 0.0)
     theta = np.full(t.shape, np.nan)
-    theta[ok] = wall[ok] / (-front[ok])
+    theta[ok] = wall[ok] / extent[ok]
     deficit = 1.0 - theta / solution.problem.material.theta_f
     ok &= np.isfinite(deficit) & (deficit > 0.0)
     if np.count_nonzero(ok) < 3:

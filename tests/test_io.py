@@ -88,7 +88,7 @@ def test_a_callable_inflow_is_saved_as_what_was_poured(tmp_path):
     assert back.problem.inflow != problem.inflow
     poured = sol.diagnostics["poured"][-1] - problem.initial_mass()
     assert float(back.problem.poured(2.0)) == pytest.approx(poured, rel=1e-4)
-    assert "callable" in back.options["inflow"]
+    assert back.options["inflow"] == "callable"
 
 
 def test_the_cone_is_saved_with_volumes_and_a_radius():

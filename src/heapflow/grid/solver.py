@@ -631,7 +631,6 @@ def assemble_solution(
         ts = rec_t[idx]
         sampled = TableInflow(t=tuple(ts), r0=tuple(_call_inflow(inflow, ts)))
         problem = dataclasses.replace(problem, inflow=sampled)
-        options = {**options, "inflow": f"callable, sampled at {ts.size} times"}
     return Solution(
         t=t_out,
         x=x,

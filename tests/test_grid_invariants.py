@@ -9,6 +9,7 @@ critical, some flat or empty stretches; inflows: tables with pauses, callables.
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -117,3 +118,24 @@ def test_domain_grows_ahead_of_the_pile():
     sol = hf.solve(p, 5.0, dx=0.01)
     _check(sol, 5.0)
     assert sol.x[0] < sol.front[-1] - 5 * (sol.x[1] - sol.x[0])
+
+
+@pytest.mark.parametrize(
+    ("initial", "foot"),
+    [
+        (hf.CriticalPile(d=1.0), -1.0),
+        (hf.TablePile(x=(-1.0, 0.0), h=(0.0, 0.1), r=(0.0, 0.12)), -1.0),
+        (hf.TablePile(x=(-3.0, -2.0, -1.0, 0.0), h=(0.0, 0.0, 0.2, 0.4)), -2.0),
+    ],
+)
+@pytest.mark.parametrize("t_end", [0.2, 0.5])
+def test_the_grid_holds_the_whole_initial_pile_for_a_short_run(initial, foot, t_end):
+    # The domain once began at the first node with h > 0 instead of the node before
+    # it (the foot of the ramp), cutting off part of a critical pile in short runs
+    # while the mass defect, measured against the cut pile, read 0.
+    p = hf.Problem(initial=initial)
+    sol = hf.solve(p, t_end, t_eval=[0.0, t_end])
+    assert sol.x[0] < foot
+    assert sol.diagnostics["total"][0] == pytest.approx(p.initial_mass(), rel=1e-12)
+    ex = hf.solve(p, t_end, method="exact", t_eval=[t_end])
+    assert sol.front[-1] == pytest.approx(ex.front[-1], abs=0.01)

@@ -41,6 +41,7 @@ from .solver import (
     assemble_solution,
     char_substeps,
     check_grid_size,
+    check_initial_mass,
     check_n_record,
     pad_outputs,
 )
@@ -246,6 +247,8 @@ def solve_models(
     # 2 pi per radian for the cone: totals are volumes.
     scale = dx * (2.0 * math.pi if a is not None else 1.0)
     mass0 = float(np.dot(wc[:-1], h + r) * scale)
+    if a is None:  # planar: Problem.initial_mass is the pile's area
+        check_initial_mass(problem, mass0)
     wall_w = float(wf[-1]) * (2.0 * math.pi if a is not None else 1.0)
     work = [np.empty(n_cells) for _ in range(3)]
     k_thick = 0 if thin else char_substeps(vu / v)

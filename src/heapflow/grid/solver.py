@@ -275,12 +275,35 @@ def _profile_means(nodes, faces: np.ndarray) -> np.ndarray:
 
 
 def _initial_extent(problem: Problem) -> float:
+    """Distance [L] from the wall to where the initial pile (h + r) begins.
+
+    The profiles are linear between nodes, so a pile whose first node with
+    h + r > 0 is node j > 0 begins at node j - 1 (the foot of a critical pile is its
+    first node, where h = 0); at node 0 itself it begins with a vertical step.
+    """
     xs, hs = problem.initial_profile()
     rolling = problem.initial_rolling()
     if rolling is not None:
         hs = [h + r for h, r in zip(hs, rolling[1], strict=True)]
-    pos = [x for x, h in zip(xs, hs, strict=True) if h > 0.0]
-    return float(-min(pos)) if pos else 0.0
+    first = next((j for j, h in enumerate(hs) if h > 0.0), None)
+    if first is None:
+        return 0.0
+    return float(-xs[max(first - 1, 0)])
+
+
+def check_initial_mass(problem: Problem, mass0: float) -> None:
+    """Refuse a grid that does not hold the whole initial pile.
+
+    The cell averages are exact integrals, so their sum equals the pile's mass to
+    round-off unless the grid misses part of it; measured against itself, the mass
+    defect would not show that.
+    """
+    want = problem.initial_mass()
+    if abs(mass0 - want) > 1e-9 * max(want, 1e-300):
+        raise ValueError(
+            f"internal inconsistency: the grid holds {mass0!r} of the initial pile's "
+            f"{want!r} grains; please report this case"
+        )
 
 
 def _domain_length(problem, t_end, poured_total, extent0) -> float:
@@ -451,6 +474,7 @@ def solve_grid(
     h = _cell_means(problem, faces)
     r = _rolling_means(problem, faces)
     mass0 = float((h.sum() + r.sum()) * dx)
+    check_initial_mass(problem, mass0)
     work = [np.empty(n_cells) for _ in range(4)]
 
     stops = np.unique(np.concatenate((te, np.linspace(0.0, t_end, n_record))))

@@ -278,3 +278,15 @@ def test_cone_foot_follows_the_cube_root_law():
     one_d = a + np.sqrt(2.0 * MAT.v * r0 * sol.t[late] / MAT.theta_f)
     assert np.all(one_d > 2.5 * sol.front[late])  # the 1D law is far off
     assert abs(beta - 0.5) > 0.15
+
+
+@pytest.mark.parametrize("callable_inflow", [False, True])
+def test_linear_velocity_pours_exactly_what_the_problem_says(callable_inflow):
+    # v(r) = g r / 2 pours g r0^2 / 2: the boundary value must be the RMS of r0 over
+    # a step, not its mean (whose square is short by the variance: 2.5e-7 here).
+    inflow = hf.TableInflow(t=(0.0, 1.0, 2.0), r0=(0.0, 0.2, 0.0))
+    p = hf.Problem(inflow=inflow, model=hf.Model(velocity="linear", g=10.0))
+    kw = {"inflow": lambda t: inflow.thickness(t)} if callable_inflow else {}
+    sol = hf.solve(p, 2.0, dx=0.01, t_eval=[1.0, 2.0], **kw)
+    want = p.initial_mass() + np.asarray(p.poured(sol.t))
+    np.testing.assert_allclose(sol.diagnostics["total"], want, rtol=1e-12)

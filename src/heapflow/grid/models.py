@@ -24,10 +24,11 @@ from collections.abc import Callable
 import numpy as np
 
 from ..diagnostics import foot, wall_extrapolate
-from ..params import Problem
+from ..params import Problem, _cumulative_square
 from ..physics import deposit_slope, layer_width
 from ..solution import Solution
 from .solver import (
+    _GAUSS,
     _GUARD,
     MAX_CELL_UPDATES,
     _call_inflow,
@@ -69,6 +70,24 @@ def model_weights(n: int, dx: float, feed_radius: float | None):
     wc = np.append(a - _centres(n, dx), a)
     wf = a + dx * (n - np.arange(n + 1, dtype=float))
     return wc, wf
+
+
+def _inflow_rms(problem: Problem, inflow, edges: np.ndarray) -> np.ndarray:
+    """sqrt of the mean of r0^2 over each interval of ``edges`` [L].
+
+    With v(r) = g r / 2 the wall pours g r0^2 / 2: a boundary value of the RMS of r0
+    over each step pours exactly g/2 times the integral of r0^2 (Problem.poured),
+    which the mean of r0 does not (its square is smaller by the variance).
+    """
+    dt = np.diff(edges)
+    if inflow is None:
+        cum = _cumulative_square(problem.inflow, edges)
+        return np.sqrt(np.maximum(np.diff(cum) / dt, 0.0))
+    nodes, weights = _GAUSS
+    mid = 0.5 * (edges[1:] + edges[:-1])
+    tq = mid[:, None] + 0.5 * dt[:, None] * nodes[None, :]
+    vals = _call_inflow(inflow, tq.ravel()).reshape(tq.shape)
+    return np.sqrt(0.5 * (vals * vals) @ weights)
 
 
 def _load(backend: str):
@@ -333,7 +352,7 @@ def solve_models(
             r, h = grow(r, h, span, g * max(r_max, 1e-300))
             edges = t_now + dt * np.arange(n_steps + 1)
             edges[-1] = t_next
-            r_in = _inflow_means(problem, inflow, edges)
+            r_in = _inflow_rms(problem, inflow, edges)
             kern.model_flux_advance(
                 r, h, r_in, dt / dx, g, vu, gam, th * dx, wc, wf, wall, *work
             )

@@ -141,3 +141,15 @@ def test_run_names_an_output_parent_it_cannot_write_in(capsys):
     err = capsys.readouterr().err
     assert "Traceback" not in err
     assert "/proc/heapflow-out" in err and "cannot write" in err
+
+
+@needs_grid
+def test_run_replaces_an_output_written_before_the_marker(tmp_path):
+    # A directory holding only names heapflow writes is heapflow's, marker or not.
+    out = tmp_path / "old"
+    out.mkdir()
+    for name in ("config.toml", "solution.nc", *FIGURE_FILES):
+        (out / name).write_text("old")
+    args = [*_run_args(EXAMPLES[0], str(out)), "--set", "solver.dx=0.02"]
+    assert main([*args, "--set", "output.n_eval=11"]) == 0
+    assert (out / "config.toml").read_text() != "old"

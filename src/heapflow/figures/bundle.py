@@ -9,6 +9,7 @@ from __future__ import annotations
 import io
 import json
 import os
+import re
 import shutil
 import sys
 import tempfile
@@ -102,12 +103,21 @@ GRID_NOTE = (
 MARKER = ".heapflow-output"
 
 
+#: The names ``paper`` and ``run`` write (an older output without the marker holds
+#: nothing else).
+_OUTPUT = re.compile(
+    r"fig\d+\.(png|pdf|svg)|movie_case_ii?\.(mp4|gif)|numbers\.json|report\.html"
+    r"|config\.toml|solution\.nc|(profiles|spacetime|slopes|mass)\.png"
+)
+
+
 def check_out_dir(out: str | Path) -> Path:
     """Validate an output directory before anything is written.
 
     It may not exist yet (its parent must then be a writable directory), or be an
     empty directory, or be a directory that heapflow wrote before (it holds
-    :data:`MARKER`); that one is replaced by the new outputs. Anything else (a
+    :data:`MARKER`, or only the names heapflow writes); that one is replaced by the
+    new outputs. Anything else (a
     directory with the user's own files, the working directory or one of its
     parents) is refused: replacing it would delete those files. Raises ValueError
     with one line.
@@ -126,7 +136,8 @@ def check_out_dir(out: str | Path) -> Path:
             "empty directory (or one heapflow wrote before)"
         )
     if out.is_dir() and not (out / MARKER).exists():
-        entries = sorted(p.name for p in out.iterdir())
+        # An output of a version before the marker: only names heapflow writes.
+        entries = sorted(p.name for p in out.iterdir() if not _OUTPUT.fullmatch(p.name))
         if entries:
             shown = ", ".join(entries[:4]) + (", ..." if len(entries) > 4 else "")
             raise ValueError(

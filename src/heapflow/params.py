@@ -285,6 +285,20 @@ class CriticalPile:
         return 0.5 * theta_f * self.d**2
 
 
+def _like_x(name: str, x: tuple[float, ...], values: tuple[float, ...]) -> None:
+    if len(values) != len(x):
+        raise ValueError(
+            f"TablePile.x has {len(x)} values but TablePile.{name} has "
+            f"{len(values)}; they must have equal length"
+        )
+
+
+def _nonnegative_nodes(name: str, values: tuple[float, ...]) -> None:
+    for i, value in enumerate(values):
+        if value < 0.0:
+            raise ValueError(f"TablePile.{name}[{i}] = {value!r}; it must be >= 0")
+
+
 @dataclass(frozen=True, slots=True, kw_only=True)
 class TablePile:
     """A piecewise-linear initial static profile h(x, 0), given at nodes.
@@ -312,11 +326,7 @@ class TablePile:
     def __post_init__(self) -> None:
         x = _table("TablePile", "x", self.x)
         h = _table("TablePile", "h", self.h)
-        if len(x) != len(h):
-            raise ValueError(
-                f"TablePile.x has {len(x)} values but TablePile.h has {len(h)}; "
-                "they must have equal length"
-            )
+        _like_x("h", x, h)
         _strictly_increasing("TablePile", "x", x)
         for i, value in enumerate(x):
             if value > 0.0:
@@ -324,21 +334,13 @@ class TablePile:
                     f"TablePile.x[{i}] = {value!r}; the pile lies at x <= 0 "
                     "(the wall is at x = 0)"
                 )
-        for i, value in enumerate(h):
-            if value < 0.0:
-                raise ValueError(f"TablePile.h[{i}] = {value!r}; it must be >= 0")
+        _nonnegative_nodes("h", h)
         object.__setattr__(self, "x", x)
         object.__setattr__(self, "h", h)
         if self.r is not None:
             r = _table("TablePile", "r", self.r)
-            if len(r) != len(x):
-                raise ValueError(
-                    f"TablePile.x has {len(x)} values but TablePile.r has {len(r)}; "
-                    "they must have equal length"
-                )
-            for i, value in enumerate(r):
-                if value < 0.0:
-                    raise ValueError(f"TablePile.r[{i}] = {value!r}; it must be >= 0")
+            _like_x("r", x, r)
+            _nonnegative_nodes("r", r)
             object.__setattr__(self, "r", r if any(v > 0.0 for v in r) else None)
         if x[0] >= 0.0 and (h[0] > 0.0 or self.r is not None):
             # One node at the wall: no width, so no grains, whatever its height.

@@ -24,11 +24,10 @@ from collections.abc import Callable
 import numpy as np
 
 from ..diagnostics import foot, wall_extrapolate
-from ..params import Problem, _cumulative_square
+from ..params import Problem
 from ..physics import deposit_slope, layer_width
 from ..solution import Solution
 from .solver import (
-    _GAUSS,
     _GUARD,
     MAX_CELL_UPDATES,
     _call_inflow,
@@ -45,6 +44,7 @@ from .solver import (
     check_initial_mass,
     check_n_record,
     pad_outputs,
+    run_record,
 )
 
 __all__ = ["MODEL_SCHEMES", "model_weights", "solve_models"]
@@ -79,15 +79,7 @@ def _inflow_rms(problem: Problem, inflow, edges: np.ndarray) -> np.ndarray:
     over each step pours exactly g/2 times the integral of r0^2 (Problem.poured),
     which the mean of r0 does not (its square is smaller by the variance).
     """
-    dt = np.diff(edges)
-    if inflow is None:
-        cum = _cumulative_square(problem.inflow, edges)
-        return np.sqrt(np.maximum(np.diff(cum) / dt, 0.0))
-    nodes, weights = _GAUSS
-    mid = 0.5 * (edges[1:] + edges[:-1])
-    tq = mid[:, None] + 0.5 * dt[:, None] * nodes[None, :]
-    vals = _call_inflow(inflow, tq.ravel()).reshape(tq.shape)
-    return np.sqrt(0.5 * (vals * vals) @ weights)
+    return np.sqrt(_inflow_means(problem, inflow, edges, power=2))
 
 
 def _load(backend: str):
@@ -383,6 +375,21 @@ def solve_models(
     total = (R + H) @ wc[:-1] * scale
     poured_out = mass0 + np.array([b for _, b in out_n])
     front = np.array([front_of(R[j], H[j]) for j in range(t_out.size)])
+    record = run_record(
+        dx=dx,
+        scheme=scheme,
+        cfl=cfl,
+        n_record=n_record,
+        backend=backend,
+        inflow=inflow,
+        steps=total_steps,
+        cells=n_final,
+        cpu=cpu,
+        wall=wall_s,
+        grown=grown,
+        dt_max=dt_full if scheme == "characteristic" else float("nan"),
+    )
+    record["options"]["model"] = repr(model)
     return assemble_solution(
         problem,
         x=x,
@@ -393,24 +400,7 @@ def solve_models(
         total=total,
         poured=poured_out,
         records=(rec_t, rec_front, rec_wall),
-        options={
-            "dx": dx,
-            "scheme": scheme,
-            "cfl": cfl,
-            "n_record": n_record,
-            "backend": backend,
-            "inflow": "problem" if inflow is None else "callable",
-            "model": repr(model),
-        },
-        stats={
-            "steps": total_steps,
-            "cells": n_final,
-            "cell_updates": int(total_steps) * n_final,
-            "cpu_time": cpu,
-            "wall_time": wall_s,
-            "grown": grown,
-            "dt_max": dt_full if scheme == "characteristic" else float("nan"),
-        },
+        **record,
         message=f"grid solver ({scheme}, {model!r}) reached t_end = {t_end!r}",
         inflow=inflow,
     )

@@ -19,7 +19,7 @@ import numpy as np
 from .._checks import check_times as _check_times
 from ..diagnostics import foot, kinks, wall_extrapolate
 from ..events import Event, EventKind
-from ..params import Model, Problem, TableInflow
+from ..params import Model, Problem, TableInflow, _cumulative_square
 from ..physics import deposit_slope, layer_width
 from ..solution import Solution
 
@@ -84,23 +84,30 @@ def _check_r0(values: np.ndarray, times: np.ndarray) -> None:
 
 
 # ----------------------------------------------------------------------- inflow
-def _inflow_means(problem: Problem, inflow, edges: np.ndarray) -> np.ndarray:
-    """Mean of r0 over each interval of ``edges`` [L].
+def _inflow_means(
+    problem: Problem, inflow, edges: np.ndarray, power: int = 1
+) -> np.ndarray:
+    """Mean of r0 (``power`` 1, [L]) or of r0^2 (``power`` 2, [L^2]) over each
+    interval of ``edges``.
 
     For the parameter inflows this is the exact cumulative integral, so the grains
-    poured are exactly ``problem.poured``; for a callable it is 3-point Gauss-Legendre
-    on each step (exact for cubics), and the poured amount is reported with the same
-    rule, so conservation is checked against what the scheme was actually given.
+    poured are exactly ``problem.poured`` (Eq. e2001); for a callable it is 3-point
+    Gauss-Legendre on each step (exact for cubics), and the poured amount is reported
+    with the same rule, so conservation is checked against what the scheme was
+    actually given.
     """
     dt = np.diff(edges)
     if inflow is None:
-        cum = problem.inflow.cumulative(edges)
+        if power == 1:
+            cum = problem.inflow.cumulative(edges)
+        else:
+            cum = _cumulative_square(problem.inflow, edges)
         return np.maximum(np.diff(cum) / dt, 0.0)
     nodes, weights = _GAUSS
     mid = 0.5 * (edges[1:] + edges[:-1])
     tq = mid[:, None] + 0.5 * dt[:, None] * nodes[None, :]
     vals = _call_inflow(inflow, tq.ravel()).reshape(tq.shape)
-    return 0.5 * vals @ weights
+    return 0.5 * vals**power @ weights
 
 
 def _call_inflow(inflow: Callable, t: np.ndarray) -> np.ndarray:
@@ -600,7 +607,44 @@ def solve_grid(
         total=total,
         poured=poured_out,
         records=(rec_t, rec_front, rec_wall),
-        options={
+        **run_record(
+            dx=dx,
+            scheme=scheme,
+            cfl=cfl,
+            n_record=n_record,
+            backend=backend,
+            inflow=inflow,
+            steps=total_steps,
+            cells=n_final,
+            cpu=cpu,
+            wall=wall_s,
+            grown=grown,
+            dt_max=dt_max,
+        ),
+        message=f"grid solver ({scheme}) reached t_end = {t_end!r}",
+        inflow=inflow,
+    )
+
+
+def run_record(
+    *,
+    dx,
+    scheme,
+    cfl,
+    n_record,
+    backend,
+    inflow,
+    steps,
+    cells,
+    cpu,
+    wall,
+    grown,
+    dt_max,
+) -> dict:
+    """The ``options`` and ``stats`` of a grid run, as :func:`assemble_solution`
+    takes them (the drivers add their own entries)."""
+    return {
+        "options": {
             "dx": dx,
             "scheme": scheme,
             "cfl": cfl,
@@ -608,18 +652,16 @@ def solve_grid(
             "backend": backend,
             "inflow": "problem" if inflow is None else "callable",
         },
-        stats={
-            "steps": total_steps,
-            "cells": n_final,
-            "cell_updates": int(total_steps) * n_final,
+        "stats": {
+            "steps": steps,
+            "cells": cells,
+            "cell_updates": int(steps) * cells,
             "cpu_time": cpu,
-            "wall_time": wall_s,
+            "wall_time": wall,
             "grown": grown,
             "dt_max": dt_max,
         },
-        message=f"grid solver ({scheme}) reached t_end = {t_end!r}",
-        inflow=inflow,
-    )
+    }
 
 
 def assemble_solution(

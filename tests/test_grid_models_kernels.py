@@ -114,3 +114,44 @@ def test_planar_thick_char_step_is_the_paper_kernel():
     P.char_step(r, h, 0.1, 1.0, 10 / 3, 0.005, 4, *b)
     for x, y in zip(a[:2], b[:2], strict=True):
         np.testing.assert_allclose(x, y, rtol=1e-13, atol=1e-16)
+
+
+@pytest.mark.parametrize("a", GEOMS)
+def test_flux_advance_reports_the_largest_courant_number(a):
+    """model_flux_advance returns g max(r) dt/dx over the states its steps started
+    from (the driver undoes a batch where it exceeds 1); the twins agree, and a
+    blown-up state reports inf, not a NaN that every comparison would let pass."""
+    n = 60
+    wc, wf = model_weights(n, 0.01, a)
+    r = RNG.uniform(0.0, 0.1, n)
+    h = np.cumsum(RNG.uniform(0.0, 0.01, n))
+    r_in = RNG.uniform(0.0, 0.2, 6)
+    dt_dx, g = 0.2, 10.0
+    args = (r_in, dt_dx, g, 1.0, 0.0, 0.005, wc, wf, 0)
+    want, rr, hh = 0.0, r.copy(), h.copy()
+    for value in r_in:  # step by step with the single-step kernel
+        want = max(want, g * rr.max() * dt_dx)
+        out = [np.empty(n) for _ in range(3)]
+        K.model_flux_step(rr, hh, value, *args[1:], *out)
+        rr, hh = out[0], out[1]
+    sk, sr = (r.copy(), h.copy()), (r.copy(), h.copy())
+    ck = K.model_flux_advance(*sk, *args, *[np.empty(n) for _ in range(3)])
+    cr = R.model_flux_advance(*sr, *args, *[np.empty(n) for _ in range(3)])
+    assert ck == pytest.approx(want, rel=1e-13)
+    assert cr == pytest.approx(want, rel=1e-13)
+    bad = r.copy()
+    bad[5] = np.nan
+    for kern in (K, R):
+        c = kern.model_flux_advance(
+            bad.copy(), h.copy(), *args, *[np.empty(n) for _ in range(3)]
+        )
+        assert c == np.inf
+    # A step that would start above 1 is not taken: the number is returned.
+    big = (r_in, 1.0, g, 1.0, 0.0, 0.005, wc, wf, 0)  # g max(r) dt/dx ~ 1
+    fat = r.copy()
+    fat[7] = 0.25  # g r dt/dx = 2.5
+    for kern in (K, R):
+        c = kern.model_flux_advance(
+            fat.copy(), h.copy(), *big, *[np.empty(n) for _ in range(3)]
+        )
+        assert c == pytest.approx(2.5, rel=1e-14)

@@ -290,3 +290,51 @@ def test_linear_velocity_pours_exactly_what_the_problem_says(callable_inflow):
     sol = hf.solve(p, 2.0, dx=0.01, t_eval=[1.0, 2.0], **kw)
     want = p.initial_mass() + np.asarray(p.poured(sol.t))
     np.testing.assert_allclose(sol.diagnostics["total"], want, rtol=1e-12)
+
+
+@pytest.mark.parametrize("n_record", [11, 3])
+def test_godunov_step_does_not_depend_on_the_record_times(n_record):
+    """A steep pile under v(r) = g r / 2, the inflow paused and restarted.
+
+    The Godunov step used to be fixed for each record interval from the layer at
+    its start; erosion then thickened the layer within it, and a coarse n_record
+    (or, with the default 2001, a long t_end: 400 here) ended in "the rolling layer
+    outgrew the step (g max(r) dt/dx = nan > 1); use a smaller cfl". Now each batch
+    of steps chooses dt afresh (and is redone if erosion outgrew it): the run goes
+    through, conserves grains, and agrees with the finely recorded run to within
+    the scheme's error (measured L1(h) 0.010 / 0.0019 at t = 1 / 8, dx = 0.005; the
+    difference between dx = 0.01 and 0.005 is 0.0073 at t = 1).
+    """
+    inflow = hf.TableInflow(
+        t=(0.0, 1.0, 1.0001, 5.0, 5.0001), r0=(0.05, 0.05, 0.0, 0.0, 0.05)
+    )
+    p = hf.Problem(
+        material=MAT,
+        inflow=inflow,
+        initial=hf.TablePile(x=(-1.0, 0.0), h=(0.0, 1.0)),
+        model=hf.Model(velocity="linear", g=40.0),
+    )
+    te = [0.0, 1.0, 8.0]
+    ref = hf.solve(p, 8.0, t_eval=te, dx=0.005)
+    sol = hf.solve(p, 8.0, t_eval=te, dx=0.005, n_record=n_record)
+    for s in (ref, sol):
+        scale = float(np.max(s.diagnostics["total"]))
+        assert np.max(np.abs(s.diagnostics["mass_defect"])) < 1e-12 * scale
+        assert s.r.min() >= 0.0
+    n = min(ref.x.size, sol.x.size)
+    for j, tol in ((1, 0.02), (2, 0.005)):
+        diff = float(np.sum(np.abs(sol.h[j, -n:] - ref.h[j, -n:])) * 0.005)
+        assert diff < tol, (j, diff)
+
+
+def test_work_estimate_counts_the_thin_flow_substeps():
+    """Thin flow with a fast exchange: h_substeps takes up to 4096 sub-steps per
+    step (gamma r0 dt/dx / 0.8), which the work estimate used to leave out, so
+    max_cell_updates did not stop a run of hours (gamma = 1e5: 25 s to t = 0.2)."""
+    p = hf.Problem(
+        material=MAT,
+        inflow=hf.ConstantInflow(r0=0.05),
+        model=hf.Model(exchange="thin", gamma=1e5),
+    )
+    with pytest.raises(ValueError, match="4096 sub-steps each"):
+        hf.solve(p, 20.0, max_cell_updates=1e10)

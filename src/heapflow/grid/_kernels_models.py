@@ -235,10 +235,32 @@ def model_flux_advance(
     r, h, r_in, dt_dx, g, vu, gam, theta_dx, wc, wf, wall, r1, h1, tmp
 ):
     """Advance ``r``, ``h`` in place by ``len(r_in)`` steps of
-    :func:`model_flux_step`, each of the same dt."""
+    :func:`model_flux_step`, each of the same dt.
+
+    Returns the largest Courant number g max(r) dt/dx of the states the steps
+    started from: the steps are monotone (r >= 0 without clipping, grains
+    conserved) only while it is <= 1, and erosion can thicken the layer within
+    the batch. As soon as a step would start above 1 (inf for a NaN state) the
+    kernel returns that number without taking it; ``r`` and ``h`` are then
+    partly advanced, and the driver restores and retries with a shorter step.
+    """
     n = r.shape[0]
     odd = False
+    courant = 0.0
     for st in range(r_in.shape[0]):
+        rmax = 0.0
+        bad = False
+        for i in range(n):
+            val = r1[i] if odd else r[i]
+            if val > rmax:
+                rmax = val
+            elif val != val:  # NaN
+                bad = True
+        if bad or not g * rmax * dt_dx <= 1.0e300:
+            return math.inf
+        courant = max(courant, g * rmax * dt_dx)
+        if courant > 1.0:
+            return courant
         if odd:
             model_flux_step(
                 r1, h1, r_in[st], dt_dx, g, vu, gam, theta_dx, wc, wf, wall, r, h, tmp
@@ -252,3 +274,4 @@ def model_flux_advance(
         for i in range(n):
             r[i] = r1[i]
             h[i] = h1[i]
+    return courant

@@ -91,8 +91,16 @@ def model_flux_advance(
     r, h, r_in, dt_dx, g, vu, gam, theta_dx, wc, wf, wall, r1, h1, tmp
 ) -> None:
     """Twin of :func:`heapflow.grid._kernels_models.model_flux_advance`."""
+    courant = 0.0
     for value in r_in:
+        rmax = max(float(np.max(r)), 0.0) if r.size else 0.0
+        if np.isnan(rmax) or not g * rmax * dt_dx <= 1.0e300:
+            return math.inf
+        courant = max(courant, g * rmax * dt_dx)
+        if courant > 1.0:
+            return courant
         model_flux_step(
             r, h, value, dt_dx, g, vu, gam, theta_dx, wc, wf, wall, r1, h1, tmp
         )
         r[:], h[:] = r1, h1
+    return courant

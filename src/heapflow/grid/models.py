@@ -72,6 +72,27 @@ def model_weights(n: int, dx: float, feed_radius: float | None):
     return wc, wf
 
 
+_S_MAX = 0.8  # largest h shift per sub-step [cells] (as in the kernels)
+_K_CAP = 4096  # most h sub-steps the kernels pick
+_BATCH = 16  # Godunov steps per kernel call (each batch re-chooses dt)
+_MAX_RETRIES = 60  # halvings of a rejected Godunov batch before giving up
+
+
+def _godunov_dt(r_max: float, g: float, vu: float, gam: float, cfl: float, dx):
+    """Step [T] of the Godunov scheme for a layer no thicker than ``r_max`` [L].
+
+    cfl dx / max(g r_max, v_u + gamma r_max): the r waves move at most cfl cells
+    (g r dt/dx <= cfl), and so do h's exchange fronts (speed v_u or gamma r). The
+    second bound matters where the layer is thin (g r_max << v_u): without it one
+    long step erodes a steep pile as if its rolling layer could carry the grains
+    away at once. With nothing rolling and nothing poured (r_max = 0) nothing
+    moves: inf.
+    """
+    if not r_max > 0.0:
+        return math.inf
+    return cfl * dx / max(g * r_max, vu + gam * r_max)
+
+
 def _inflow_rms(problem: Problem, inflow, edges: np.ndarray) -> np.ndarray:
     """sqrt of the mean of r0^2 over each interval of ``edges`` [L].
 
@@ -122,9 +143,12 @@ def solve_models(
     scheme : {"characteristic", "godunov"}
         "characteristic" (constant v): r shifts one cell per step, dt = dx / v.
         "godunov" (v(r) = g r / 2, chosen automatically for it): upwind flux,
-        dt = cfl dx / (g max r).
+        dt = cfl dx / max(g max r, v_u + gamma max r), chosen afresh for every
+        batch of steps; a batch in which erosion pushes g max(r) dt/dx above 1 is
+        undone and retried with a shorter step.
     cfl : float, optional
-        Godunov only: g max(r) dt / dx in (0, 1], default 0.5.
+        Godunov only: target of g max(r) dt / dx (and of h's shift per step, in
+        cells) in (0, 1], default 0.5.
     inflow : callable, optional
         r0(t) [L], replacing ``problem.inflow``.
     n_record : int
@@ -234,9 +258,20 @@ def solve_models(
         dx = wall_l / n_cells
     else:
         n_cells = max(math.ceil(length / dx) + _GUARD, 2 * _GUARD)
-    # The Godunov step follows max(r); the inflow's largest r0 bounds it at first.
+    # The Godunov step follows max(r) (and h's uphill speed, _godunov_dt); the
+    # inflow's largest r0, or the initial layer's, bounds it at first.
     char = scheme == "characteristic"
-    dt_est = dx / v if char else cfl * dx / (g * r_scale or v)
+    if char:
+        dt_est = dx / v
+        if thin:  # h_substeps picks k from the fastest cell, gamma r dt/dx / 0.8
+            substeps = min(_K_CAP, max(1, math.ceil(gam * r_scale / v / _S_MAX)))
+        else:
+            substeps = char_substeps(vu / v)
+    else:
+        rolling0 = problem.initial_rolling()
+        r_top = max(r_scale, float(np.max(rolling0[1])) if rolling0 else 0.0)
+        dt_est = min(_godunov_dt(r_top, g, vu, gam, cfl, dx), t_end)
+        substeps = max(1, math.ceil(cfl / _S_MAX))
     check_grid_size(
         dx=dx_given,
         default_dx=default_dx,
@@ -244,7 +279,7 @@ def solve_models(
         n_cells=n_cells,
         t_end=t_end,
         dt=dt_est,
-        substeps=char_substeps(vu / v) if char and not thin else 1,
+        substeps=substeps,
         n_out=te.size,
         max_cell_updates=max_cell_updates,
     )
@@ -302,6 +337,58 @@ def solve_models(
             grown += 1
         return rr, hh
 
+    def godunov_chunk(rr, hh, t0, t1):
+        """March the Godunov scheme from t0 to t1 in batches of equal steps.
+
+        Each batch takes its dt from the state it starts from (_godunov_dt); the
+        kernel reports the largest g max(r) dt/dx the steps started from, and a
+        batch in which erosion thickened the layer beyond 1 (the bound for r >= 0
+        without clipping) is undone and retried with a shorter step. So the steps
+        do not depend on how far apart the record and output times are.
+        """
+        nonlocal poured, total_steps, rejected
+        t_now, cap, tries = t0, math.inf, 0
+        while t1 - t_now > 1e-13 * t_end:
+            span = t1 - t_now
+            probe_in = _inflow_means(problem, inflow, np.linspace(t_now, t1, 9))
+            r_max = max(float(rr.max()) if rr.size else 0.0, float(probe_in.max()))
+            dt = min(_godunov_dt(r_max, g, vu, gam, cfl, dx), cap, span)
+            n_steps = max(1, math.ceil(span / dt * (1.0 - 1e-12)))
+            batch = min(n_steps, _BATCH)
+            dt = span / n_steps
+            t_stop = t1 if batch == n_steps else t_now + batch * dt
+            # With g max(r) dt/dx <= 1 (checked below) nothing moves more than one
+            # cell per step: grow the grid by the batch's reach.
+            rr, hh = grow(rr, hh, batch * dx, 1.0)
+            edges = t_now + dt * np.arange(batch + 1)
+            edges[-1] = t_stop
+            r_in = _inflow_rms(problem, inflow, edges)
+            r_save, h_save = rr.copy(), hh.copy()
+            courant = kern.model_flux_advance(
+                rr, hh, r_in, dt / dx, g, vu, gam, th * dx, wc, wf, wall, *work
+            )
+            if not courant <= 1.0:
+                rr[:], hh[:] = r_save, h_save
+                rejected += 1
+                tries += 1
+                if tries > _MAX_RETRIES:
+                    raise ValueError(
+                        f"at t = {t_now!r} the rolling layer keeps outgrowing the "
+                        f"step (g max(r) dt/dx = {courant:.3g} > 1 even with dt = "
+                        f"{dt:.3g}); the state blew up: check the initial pile "
+                        "and the inflow"
+                    )
+                shrink = cfl / courant if math.isfinite(courant) else 0.125
+                cap = dt * min(0.5, shrink)
+                continue
+            tries = 0
+            cap = 2.0 * cap
+            poured += wall_w * dt * float(np.sum(0.5 * g * r_in * r_in))
+            total_steps += batch
+            t_now = float(t_stop)
+        return rr, hh
+
+    rejected = 0
     record(0.0, r, h)
     if 0.0 in te_set:
         output(0.0, r, h, 0.0)
@@ -333,29 +420,7 @@ def solve_models(
                 )  # fmt: skip
                 extra = wall_w * v * rest * float(r_in1[0])
         elif t_next - t_step > 1e-13 * t_end:
-            t_now = t_step
-            span = t_next - t_now
-            probe_in = _inflow_means(problem, inflow, np.linspace(t_now, t_next, 9))
-            r_max = max(float(r.max()) if r.size else 0.0, float(probe_in.max()))
-            n_steps = 1
-            if r_max > 0.0:
-                n_steps = max(1, math.ceil(span * g * r_max / (cfl * dx)))
-            dt = span / n_steps
-            r, h = grow(r, h, span, g * max(r_max, 1e-300))
-            edges = t_now + dt * np.arange(n_steps + 1)
-            edges[-1] = t_next
-            r_in = _inflow_rms(problem, inflow, edges)
-            kern.model_flux_advance(
-                r, h, r_in, dt / dx, g, vu, gam, th * dx, wc, wf, wall, *work
-            )
-            if not g * float(r.max()) * dt / dx <= 1.0:
-                raise ValueError(
-                    f"at t = {t_next!r} the rolling layer outgrew the step "
-                    f"(g max(r) dt/dx = {g * float(r.max()) * dt / dx:.3g} > 1, "
-                    "erosion of a steep pile); use a smaller cfl"
-                )
-            poured += wall_w * dt * float(np.sum(0.5 * g * r_in * r_in))
-            total_steps += n_steps
+            r, h = godunov_chunk(r, h, t_step, float(t_next))
             t_step = float(t_next)
             rr, hh, extra = r, h, 0.0
         else:
@@ -390,6 +455,8 @@ def solve_models(
         dt_max=dt_full if scheme == "characteristic" else float("nan"),
     )
     record["options"]["model"] = repr(model)
+    if scheme == "godunov":
+        record["stats"]["rejected_batches"] = rejected
     return assemble_solution(
         problem,
         x=x,

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 import heapflow as hf
+from heapflow.physics import layer_width
 from heapflow.tracking import run_exact
 
 T = 6.0
@@ -91,3 +92,31 @@ def test_grid_converges_to_the_exact_solver(name):
     if e[0, 1] > 1e-6:
         fit_f = -np.polyfit(k, np.log2(e[:, 1]), 1)[0]
         assert fit_f >= 0.65, f"{msg}, order of the front {fit_f:.2f}"
+
+
+def test_default_dx_follows_the_grains_not_the_time_mean_of_the_inflow():
+    """A pour of r0 = 0.1 for t < 1 (off by t = 1.2), then nothing until t = 40.
+
+    The default cell follows the layer width at the r0 that poured the grains (the
+    flux-weighted mean, about 0.1), not at the time mean (0.00275), which would make
+    it 35 times finer and the run about 1,000 times longer. The answer still
+    matches the exact solver.
+    """
+    mat = hf.Material(v=1.0, v_u=1.0, theta_f=0.5)
+    brief = hf.TableInflow(t=(0.0, 1.0, 1.2, 40.0), r0=(0.1, 0.1, 0.0, 0.0))
+    prob = hf.Problem(material=mat, inflow=brief)
+    t_end = 40.0
+    sol = hf.solve(prob, t_end, t_eval=[t_end])
+    dx = float(sol.x[1] - sol.x[0])
+    # L/80 with L the layer width of Eq. (e8) at r0 = 0.1, or finer where the
+    # domain (about 1.3 long here) asks for 400 cells; never L(0.0025)/80 = 1.25e-4.
+    per_layer = layer_width(mat, 0.1) / 80.0
+    assert 0.5 * per_layer <= dx <= per_layer, (dx, per_layer)
+    run = run_exact(prob, t_end)
+    _, h_exact = run.state(t_end)
+    edges = np.concatenate((sol.x - 0.5 * dx, [0.0]))
+    cum = np.array([h_exact.integral(edges[0], e) for e in edges])
+    err = float(np.abs(sol.h[-1] - np.diff(cum) / dx).sum() * dx)
+    mass = float(brief.cumulative(t_end))
+    assert err < 0.02 * mass, (err, mass)
+    assert abs(sol.front[-1] - run.front(t_end)) < 2.0 * dx

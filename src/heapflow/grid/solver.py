@@ -440,13 +440,20 @@ def solve_grid(
     v, vu, th = mat.v, mat.v_u, mat.theta_f
     # --- the inflow over [0, t_end] (validated before anything is allocated)
     probe = np.linspace(0.0, t_end, 257)
+    # r_scale, the r0 at which the typical grain is poured (the flux-weighted mean
+    # of r0, int r0^2 dt / int r0 dt), sets the default dx through the layer width
+    # (Eq. e8). The plain time mean would make dx tiny for an inflow that pours
+    # briefly and then stops, and the run minutes long for nothing.
     if inflow is not None:
         probe_vals = _call_inflow(inflow, probe)
         poured_guess = v * float(np.trapezoid(probe_vals, probe))
         r_scale = float(probe_vals.max())
     else:
         poured_guess = float(problem.poured(t_end))
-        r_scale = poured_guess / (v * t_end)
+        span = np.array([0.0, t_end])
+        mean1 = float(_inflow_means(problem, None, span)[0])
+        mean2 = float(_inflow_means(problem, None, span, power=2)[0])
+        r_scale = mean2 / mean1 if mean1 > 0.0 else 0.0
     extent0 = _initial_extent(problem)
     length = _domain_length(problem, t_end, poured_guess, extent0)
     default_dx = dx is None

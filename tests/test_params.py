@@ -5,6 +5,7 @@ import math
 import numpy as np
 import pytest
 
+import heapflow as hf
 from heapflow import (
     ConstantInflow,
     CriticalPile,
@@ -154,3 +155,36 @@ def test_poured_follows_the_model():
     plane = Problem(inflow=inflow)
     np.testing.assert_allclose(cone.poured(t), 2 * np.pi * 0.2 * plane.poured(t))
     assert plane.poured(3.0) == pytest.approx(plane.material.v * inflow.cumulative(3.0))
+
+
+@pytest.mark.parametrize("method", ["exact", "grid"])
+def test_bare_nodes_beyond_the_far_wall_carry_nothing(method):
+    """A table that starts with h = r = 0 beyond the silo's wall is the same pile as
+    the one that starts at the node before its first grains: both solvers see the
+    same problem and give the same answer (they refused it before)."""
+    mat = hf.Material(v=1.0, v_u=1.0, theta_f=0.5)
+    model = hf.Model(far_wall=1.0)
+    long = hf.TablePile(x=(-3.0, -2.0, -0.5, 0.0), h=(0.0, 0.0, 0.0, 0.5))
+    short = hf.TablePile(x=(-0.5, 0.0), h=(0.0, 0.5))
+    inflow = hf.ConstantInflow(r0=0.05)
+    a = hf.Problem(material=mat, inflow=inflow, initial=long, model=model)
+    b = hf.Problem(material=mat, inflow=inflow, initial=short, model=model)
+    assert a.initial_profile() == b.initial_profile() == ((-0.5, 0.0), (0.0, 0.5))
+    assert a.initial_mass() == pytest.approx(b.initial_mass(), rel=1e-15)
+    sa = hf.solve(a, 4.0, method=method, t_eval=[4.0])
+    sb = hf.solve(b, 4.0, method=method, t_eval=[4.0])
+    np.testing.assert_allclose(sa.front, sb.front, rtol=0, atol=1e-12)
+    if method == "grid":
+        np.testing.assert_allclose(sa.h, sb.h, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(sa.r, sb.r, rtol=0, atol=1e-12)
+    else:
+        xs = np.linspace(-1.0, 0.0, 101)
+        for fa, fb in zip(sa.sol(4.0), sb.sol(4.0), strict=True):
+            np.testing.assert_allclose(fa(xs), fb(xs), rtol=0, atol=1e-12)
+    # Grains still beyond the wall are refused, as before.
+    with pytest.raises(ValueError, match=r"starts at x = -3\.0, beyond the far wall"):
+        hf.Problem(
+            material=mat,
+            initial=hf.TablePile(x=(-3.0, -2.0, 0.0), h=(0.0, 0.1, 0.5)),
+            model=model,
+        )

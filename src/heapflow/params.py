@@ -535,14 +535,39 @@ class Problem:
                     "in [-far_wall, 0]"
                 )
 
+    def _first_node(self) -> int:
+        """Index of the first node the solvers see.
+
+        With a far wall, bare-bed nodes (h = r = 0) beyond it carry nothing and are
+        dropped: the pile begins at the node before the first one holding grains.
+        Without one every node is kept.
+        """
+        if self.model.far_wall is None:
+            return 0
+        x, h = self.initial.breakpoints(self.material.theta_f)
+        rolling = (
+            self.initial.rolling() if isinstance(self.initial, TablePile) else None
+        )
+        held = np.asarray(h) > 0.0
+        if rolling is not None:
+            held |= np.asarray(rolling[1]) > 0.0
+        full = np.flatnonzero(held)
+        first = int(full[0]) - 1 if full.size else len(x) - 1
+        return max(first, 0)
+
     def initial_profile(self) -> tuple[tuple[float, ...], tuple[float, ...]]:
         """Nodes (x, h) of h(x, 0) [L]; h = 0 beyond the first node."""
-        return self.initial.breakpoints(self.material.theta_f)
+        x, h = self.initial.breakpoints(self.material.theta_f)
+        k = self._first_node()
+        return x[k:], h[k:]
 
     def initial_rolling(self) -> tuple[tuple[float, ...], tuple[float, ...]] | None:
         """Nodes (x, r) of r(x, 0) [L], or None if nothing rolls at t = 0."""
         if isinstance(self.initial, TablePile):
-            return self.initial.rolling()
+            nodes = self.initial.rolling()
+            if nodes is not None:
+                k = self._first_node()
+                return nodes[0][k:], nodes[1][k:]
         return None
 
     def initial_mass(self) -> float:

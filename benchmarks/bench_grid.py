@@ -148,37 +148,91 @@ def kernel_table(quick: bool) -> str:
     return head + "\n".join(rows)
 
 
+V_US_WP = (0.5, 1.0, 1.0 / 0.3)
+
+
+def _wp_run(p, ex, t, scheme, n, repeat=3):
+    """Errors at t and the best CPU time of ``repeat`` identical solves."""
+    cpu = np.inf
+    for _ in range(repeat):
+        sol = hf.solve(
+            p, t, t_eval=[t], dx=ex.layer_width / n, scheme=scheme, n_record=101
+        )
+        cpu = min(cpu, sol.stats["cpu_time"])
+    x = sol.x
+    dx = x[1] - x[0]
+    eh = np.abs(sol.h[-1] - ex.h(x, t)).sum() * dx
+    er = np.abs(sol.r[-1] - ex.r(x, t)).sum() * dx
+    ef = abs(sol.front[-1] - float(ex.front(t)))
+    # The foot advances cell by cell: its mean error over [t/2, t] is the stable
+    # measure (the one the convergence tests use); the single instant is noisy.
+    tr = sol.stats["record_t"]
+    keep = tr >= 0.5 * t
+    efm = float(np.mean(np.abs(sol.stats["record_front"][keep] - ex.front(tr[keep]))))
+    return sol, cpu, eh, er, ef, efm
+
+
+def _at_cpu(cpu, err, c):
+    """log-log interpolation of err(cpu) at c (nan outside the measured range)."""
+    lc, le = np.log(cpu), np.log(err)
+    order = np.argsort(lc)
+    lc, le = lc[order], le[order]
+    if not lc[0] <= np.log(c) <= lc[-1]:
+        return np.nan
+    return float(np.exp(np.interp(np.log(c), lc, le)))
+
+
 def work_precision(quick: bool) -> str:
-    mat = hf.Material()
-    ex = exact.empty_constant(mat, 0.1)
-    t = float(ex.event_time(20))
-    p = hf.Problem(material=mat, inflow=hf.ConstantInflow(r0=0.1))
-    hf.solve(p, 0.1, dx=0.01, scheme="characteristic")  # JIT warm-up
-    hf.solve(p, 0.1, dx=0.01, scheme="upwind")
-    hf.solve(p, 0.1, dx=0.01, scheme="muscl")
-    ns = (10, 20, 40, 80) if quick else (10, 20, 40, 80, 160)
-    rows = [
-        "| scheme | dx = L/n | cells | steps | CPU [s] | L1(h) | L1(r) | |front err| |",
-        "|---|---|---|---|---|---|---|---|",
-    ]
-    for scheme in ("characteristic", "upwind", "muscl"):
-        for n in ns:
-            sol = hf.solve(
-                p, t, t_eval=[t], dx=ex.layer_width / n, scheme=scheme, n_record=3
-            )
-            x = sol.x
-            dx = x[1] - x[0]
-            eh = np.abs(sol.h[-1] - ex.h(x, t)).sum() * dx
-            er = np.abs(sol.r[-1] - ex.r(x, t)).sum() * dx
-            ef = abs(sol.front[-1] - float(ex.front(t)))
-            rows.append(
-                f"| {scheme} | {n} | {sol.stats['cells']} | {sol.stats['steps']} | "
-                f"{sol.stats['cpu_time']:.3f} | {eh:.2e} | {er:.2e} | {ef:.2e} |"
-            )
-    return (
-        f"Case (i), v = 1, v_u = 1/0.3, theta_f = 0.5, r0 = 0.1, t = t_20 = {t:.3f}\n\n"
-        + "\n".join(rows)
-    )
+    ns = (10, 20, 40, 80) if quick else (10, 20, 40, 80, 160, 320)
+    schemes = ("characteristic", "upwind", "muscl")
+    out = []
+    for v_u in V_US_WP:
+        mat = hf.Material(v=1.0, v_u=v_u, theta_f=0.5)
+        ex = exact.empty_constant(mat, 0.1)
+        t = float(ex.event_time(20))
+        p = hf.Problem(material=mat, inflow=hf.ConstantInflow(r0=0.1))
+        for scheme in schemes:
+            hf.solve(p, 0.1, dx=0.01, scheme=scheme)  # JIT warm-up
+        rows = [
+            "| scheme | dx = L/n | cells | steps | CPU [s] | L1(h) | L1(r) | "
+            "|front err| at t | mean |front err| |",
+            "|---|---|---|---|---|---|---|---|---|",
+        ]
+        data = {}
+        for scheme in schemes:
+            for n in ns:
+                if scheme == "muscl" and n > 160:
+                    continue  # minutes per run, and it never catches up
+                sol, cpu, eh, er, ef, efm = _wp_run(p, ex, t, scheme, n)
+                data.setdefault(scheme, []).append((cpu, eh, er, efm))
+                rows.append(
+                    f"| {scheme} | {n} | {sol.stats['cells']} | {sol.stats['steps']} | "
+                    f"{cpu:.4f} | {eh:.2e} | {er:.2e} | {ef:.2e} | {efm:.2e} |"
+                )
+        # Error of each variant at the CPU time of each characteristic run, over
+        # the characteristic's own error (> 1: characteristic is better).
+        ratio = [
+            "| variant | at CPU of characteristic L/n | L1(h) ratio | L1(r) ratio | "
+            "mean front ratio |",
+            "|---|---|---|---|---|",
+        ]
+        base = np.array(data["characteristic"])
+        for scheme in schemes[1:]:
+            d = np.array(data[scheme])
+            for n, (c, *e) in zip(ns, base, strict=True):
+                got = [_at_cpu(d[:, 0], d[:, k + 1], c) / e[k] for k in range(3)]
+                ratio.append(
+                    f"| {scheme} | {n} | " + " | ".join(f"{g:.2f}" for g in got) + " |"
+                )
+        out.append(
+            f"Case (i), v = 1, v_u = {v_u:.4g}, theta_f = 0.5, r0 = 0.1, t = t_20 = "
+            f"{t:.3f}, L = {ex.layer_width:.4g}; "
+            "CPU = best of 3 `stats['cpu_time']`\n\n"
+            + "\n".join(rows)
+            + "\n\n"
+            + "\n".join(ratio)
+        )
+    return "\n\n".join(out)
 
 
 def cold_start() -> str:
@@ -230,8 +284,16 @@ def machine() -> str:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--quick", action="store_true")
+    ap.add_argument(
+        "--only",
+        choices=("throughput", "work-precision", "cold-start"),
+        help="run one part only",
+    )
     args = ap.parse_args(argv)
     print(f"Machine: {machine()}\n")
+    if args.only == "work-precision":
+        print(work_precision(args.quick))
+        return 0
     print("### Kernel throughput\n")
     print(kernel_table(args.quick), "\n")
     print("### Work-precision\n")

@@ -373,7 +373,11 @@ def solve_grid(
         Problem dataclass holds only the parameter inflows). NaN or negative values,
         non-numbers and exceptions it raises become a ValueError. The solution's
         ``problem.inflow`` is then a TableInflow through its values at up to 257
-        times, so that a saved run still records what was poured.
+        times, so that a saved run still records the pouring history. It is a
+        sketch: a feature shorter than its spacing (a brief pulse) is missed by it,
+        and ``sol.problem.poured(t)`` can then differ from the grains the scheme
+        was given, which are ``diagnostics["poured"]`` (3-point Gauss-Legendre on
+        every step).
     n_record : int
         Number of equally spaced times at which the foot and h(0, t) are recorded
         for event detection (>= 3).
@@ -694,7 +698,8 @@ def assemble_solution(
     the events are detected from. A callable ``inflow`` cannot be stored: the
     solution's problem holds it as a :class:`~heapflow.params.TableInflow` through
     its values at up to 257 of the record times, so that a saved run still says
-    what was poured.
+    how it was poured. That table is a sketch of the callable (a pulse between two
+    of its times is lost); the grains actually poured are ``poured``.
     """
     rec_t, rec_front, rec_wall = (np.array(a) for a in records)
     if inflow is not None:

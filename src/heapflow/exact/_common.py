@@ -136,6 +136,14 @@ def quadratic_index(
             root = np.where(sq + b > 0, 2.0 * (t - c) / (sq + b), 0.0)
         else:
             root = (sq - b) / (2.0 * a)
+    # Beyond ~1e18 layers the index does not fit an int64: the cast gave garbage
+    # (e.g. case (i) at t = 1e38 t2 put the front at -v t, the jump front of
+    # t < t1, Eq. e6 with m = 0), with only a RuntimeWarning.
+    if np.any(~np.isfinite(root) | (root > 2.0**62)):
+        raise ValueError(
+            f"t = {float(np.max(t))!r} is beyond the closed forms' range: it is "
+            "more than 4e18 layers (Eq. e7) after the start"
+        )
     m = np.floor(np.maximum(root, 0.0)).astype(np.int64)
     m = np.where(node(m + 1) <= t, m + 1, m)
     m = np.where((m > 0) & (node(m) > t), m - 1, m)

@@ -467,7 +467,7 @@ class ExactRun(EdgeRules, StateView):
                     if xb > 0.0:
                         hb = ha + (hb - ha) * (0.0 - xa) / (xb - xa)
                         xb = 0.0
-                    static = static.with_piece(xa, ha, xb, hb)
+                    static = static.with_piece(xa, ha, xb, hb, merge=True)
         for reg in regions:
             xl = min(reg.lower.x(t), 0.0)
             xu = 0.0 if reg.upper is None else reg.upper.x(t)

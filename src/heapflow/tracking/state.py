@@ -174,10 +174,32 @@ class Static:
         i = int(np.searchsorted(xs, xq, side="left"))  # xs[i-1] < xq <= xs[i]
         return (hs[i] - hs[i - 1]) / (xs[i] - xs[i - 1])
 
-    def with_piece(self, xa: float, ha: float, xb: float, hb: float) -> Static:
-        """The profile with the straight piece (xa, ha)-(xb, hb) written in."""
+    def with_piece(
+        self, xa: float, ha: float, xb: float, hb: float, merge: bool = False
+    ) -> Static:
+        """The profile with the straight piece (xa, ha)-(xb, hb) written in.
+
+        ``merge``: drop an end node of the piece where the piece continues its
+        neighbour in a straight line (to round-off). An edge that freezes grains at
+        a constant slope writes one piece per event; without merging, each event left
+        a node behind, an edge advancing over them later met each node as an event
+        (its speed re-solved from a slope that round-off makes differ by ~1e-8, so a
+        new h break each time, which reached the wall as one more event, which left
+        one more node): the events multiplied without end.
+        """
         keep = [(x, h) for x, h in zip(self.x, self.h, strict=True) if x < xa or x > xb]
         pts = sorted([*keep, (xa, ha), (xb, hb)])
+        if merge:
+            for xm in (xa, xb):
+                i = next((j for j, p in enumerate(pts) if p[0] == xm), None)
+                if i is None or i == 0 or i == len(pts) - 1:
+                    continue
+                (x0, h0), (x1, h1), (x2, h2) = pts[i - 1], pts[i], pts[i + 1]
+                if not (x0 < x1 < x2):
+                    continue
+                line = h0 + (h2 - h0) * (x1 - x0) / (x2 - x0)
+                if abs(h1 - line) <= 1e-14 * max(abs(h0), abs(h1), abs(h2), 1e-300):
+                    pts.pop(i)
         return Static(tuple(p[0] for p in pts), tuple(p[1] for p in pts))
 
     def foot(self, tol: float, below: float = np.inf) -> float | None:

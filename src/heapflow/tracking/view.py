@@ -7,6 +7,7 @@ the snapshots the march records. Core module: NumPy only.
 from __future__ import annotations
 
 import bisect
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -90,8 +91,29 @@ class StateView:
         i = max(bisect.bisect_right(self.starts, t) - 1, 0)
         return self.snapshots[i]
 
+    def _check_time(self, t) -> float:
+        """``t`` as a float in [0, t_end]; a ValueError otherwise.
+
+        The march stops at t_end: beyond it the last snapshot's nodes would be moved
+        on past events that were never handled (nodes crossing, r < 0), and before 0
+        the first one's run backwards. Both gave a wrong (r, h) without an error.
+        """
+        try:
+            value = float(t)
+        except (TypeError, ValueError):
+            raise ValueError(
+                f"t = {t!r}; the exact solution takes one time (a number) at a time"
+            ) from None
+        if not (math.isfinite(value) and 0.0 <= value <= self.t_end * (1 + 1e-12)):
+            raise ValueError(
+                f"t = {value!r}; the exact solution is known on [0, t_end] = "
+                f"[0, {self.t_end!r}] only (solve to a later t_end)"
+            )
+        return min(value, self.t_end)
+
     def front(self, t: float) -> float:
-        """Foot of the pile at time t [L]."""
+        """Foot of the pile at time t [L], 0 <= t <= t_end."""
+        t = self._check_time(t)
         s = self._snapshot_at(t)
         return self._foot(t, s.static, s.regions)
 
@@ -100,7 +122,9 @@ class StateView:
 
         r jumps at a jump front, behind an eroding tail and where a q node carries a
         jump; h is continuous except for the step a silo's far wall sends uphill.
+        Only 0 <= t <= t_end (a ValueError otherwise).
         """
+        t = self._check_time(t)
         s = self._snapshot_at(t)
         st, regions = s.static, s.regions
         pts = []  # (x, r left, r right, h left, h right)

@@ -57,3 +57,32 @@ def test_layer_period_and_mass_defect_of_grid_solution():
     np.testing.assert_allclose(D.wall_height(sol), sol.diagnostics["wall_height"])
     lp = D.layer_period(sol)
     assert abs(lp - ex.layer_width) < 0.1 * ex.layer_width, (lp, ex.layer_width)
+
+
+def test_kinks_of_an_exact_solution_find_every_event():
+    """Case (i) from the exact solver, 3001 samples to t = 30: the front bends at
+    every odd event and the wall height at every even one (Eqs. e6, e7, e11), even
+    the late corners where the speed changes by only about 1/m, and the first ones
+    that lie within a default fit window of the start. (The old defaults, a window
+    of n // 50 samples and rel_tol 0.3, returned one corner, at t = 0.6, for each.)
+    """
+    ex = exact.empty_constant(hf.Material(), 0.1)
+    t_end = 30.0
+    sol = hf.solve(
+        hf.Problem(), t_end, method="exact", t_eval=np.linspace(0, t_end, 3001)
+    )
+    times = {e.label: float(e.t) for e in ex.events(t_end)}
+    odd = [times[f"t{k}"] for k in range(1, 60, 2) if times.get(f"t{k}", 99) < t_end]
+    even = [times[f"t{k}"] for k in range(2, 60, 2) if times.get(f"t{k}", 99) < t_end]
+    front = [tk for tk, _ in D.front_kinks(sol)]
+    wall = [tk for tk, _ in D.wall_kinks(sol)]
+    np.testing.assert_allclose(front, odd, atol=1e-9)
+    np.testing.assert_allclose(wall, even, atol=1e-9)
+    assert D.layer_period(sol) == pytest.approx(ex.layer_width, rel=1e-9)
+
+
+def test_kinks_near_the_ends_of_a_clean_signal():
+    t = np.linspace(0.0, 1.0, 201)
+    y = np.minimum(-t, -2.0 * t + 0.0123) + np.maximum(0.0, t - 0.991)
+    found = [tk for tk, _ in D.kinks(t, y)]
+    np.testing.assert_allclose(found, [0.0123, 0.991], atol=1e-12)

@@ -101,8 +101,29 @@ def _line(t: np.ndarray, y: np.ndarray) -> tuple[float, float]:
     return slope, float(y.mean() - slope * tm)
 
 
+#: Second differences below this fraction of the signal's range are round-off: the
+#: signal is treated as exactly piecewise linear (an exact solution's trajectory).
+_CLEAN = 1e-9
+
+
+def _noise(y: np.ndarray) -> float:
+    """Robust size of the noise on a sampled signal [units of y]: the upper
+    quartile of the absolute second differences. A corner moves two of them, so up
+    to one corner every 8 samples leaves it at round-off on an exact signal, while a
+    grid signal that is noisy on a quarter of its samples (a front that stands
+    still for long spells and moves cell by cell in between) counts as noisy."""
+    if y.size < 3:
+        return 0.0
+    return float(np.quantile(np.abs(np.diff(y, 2)), 0.75))
+
+
 def kinks(
-    t, y, *, window: int | None = None, rel_tol: float = 0.3, abs_tol: float = 0.0
+    t,
+    y,
+    *,
+    window: int | None = None,
+    rel_tol: float | None = None,
+    abs_tol: float = 0.0,
 ) -> list[tuple[float, float]]:
     """Corners of a sampled, piecewise-linear signal y(t).
 
@@ -112,14 +133,23 @@ def kinks(
     by intersecting lines fitted further out on both sides, so the smoothing of the
     signal right at the corner does not bias it.
 
+    The defaults follow the signal. An exactly piecewise-linear one (second
+    differences at round-off, as an exact solution's front or wall height) gets a
+    3-sample window, shortened at the ends so that a corner near the first or last
+    sample is found where it is, and rel_tol = 1e-6: every corner, however weak
+    (case (i)'s m-th front corner changes the speed by only about 1/m). A noisy one
+    (a grid front advancing cell by cell) gets a window of max(4, n // 50) samples,
+    no corner within a window of either end, and rel_tol = 0.3, which finds the
+    strong corners only.
+
     Parameters
     ----------
     t, y : array_like, shape (n,)
         Sorted sample times [T] and values (a position or a height [L]).
     window : int, optional
-        Half-width of the fits in samples; default max(4, n // 50).
+        Half-width of the fits in samples (default above).
     rel_tol, abs_tol : float
-        Thresholds on the slope change [-] and [L/T].
+        Thresholds on the slope change [-] and [L/T] (default above, and 0).
 
     Returns
     -------
@@ -128,17 +158,30 @@ def kinks(
     t = np.asarray(t, dtype=float)
     y = np.asarray(y, dtype=float)
     n = t.size
-    w = max(4, n // 50) if window is None else int(window)
-    if n < 2 * w + 1:
+    span = float(np.ptp(y)) if n else 0.0
+    clean = n >= 3 and _noise(y) <= _CLEAN * max(span, 1e-300)
+    if window is None:
+        w = 3 if clean else max(4, n // 50)
+    else:
+        w = int(window)
+    if rel_tol is None:
+        rel_tol = 1e-6 if clean else 0.3
+    # Near the ends a clean signal is fitted on shorter windows (down to 3 points):
+    # otherwise a corner closer than w samples to an end is reported at j = w.
+    w_end = 2 if clean else w
+    if n < 2 * w_end + 1 or span == 0.0:
         return []
     delta = np.zeros(n)
     scale = np.zeros(n)
-    for j in range(w, n - w):
-        sl, _ = _line(t[j - w : j + 1], y[j - w : j + 1])
-        sr, _ = _line(t[j : j + w + 1], y[j : j + w + 1])
+    for j in range(w_end, n - w_end):
+        wl = min(w, j)
+        wr = min(w, n - 1 - j)
+        sl, _ = _line(t[j - wl : j + 1], y[j - wl : j + 1])
+        sr, _ = _line(t[j : j + wr + 1], y[j : j + wr + 1])
         delta[j] = abs(sr - sl)
         scale[j] = max(abs(sl), abs(sr))
-    floor = max(abs_tol, 1e-3 * float(scale.max()) if scale.size else 0.0)
+    floor_rel = 1e-9 if clean else 1e-3
+    floor = max(abs_tol, floor_rel * float(scale.max()) if scale.size else 0.0)
     hit = (delta > rel_tol * scale) & (delta > floor)
     found: list[int] = []
     for j in np.flatnonzero(hit):
@@ -154,12 +197,23 @@ def kinks(
     for idx, j in enumerate(found):
         left_stop = found[idx - 1] if idx > 0 else 0
         right_stop = found[idx + 1] if idx + 1 < len(found) else n - 1
-        a0 = max(left_stop + w // 2, j - 2 * w)
-        a1 = j - w // 2
-        b0 = j + w // 2
-        b1 = min(right_stop - w // 2, j + 2 * w)
+        if clean:
+            # The corner lies between samples j - 1 and j + 1 (the largest slope
+            # change is on one side of it or the other), and so does each
+            # neighbouring corner around its own index: the samples up to j - 1
+            # and from j + 1 on lie on the two straight lines exactly.
+            first = left_stop + 2 if idx > 0 else 0
+            last = right_stop - 2 if idx + 1 < len(found) else n - 1
+            a0, a1 = max(first, j - 1 - w), j - 1
+            b0, b1 = j + 1, min(last, j + 1 + w)
+        else:
+            a0 = max(left_stop + w // 2, j - 2 * w)
+            a1 = j - w // 2
+            b0 = j + w // 2
+            b1 = min(right_stop - w // 2, j + 2 * w)
         tk, yk = t[j], y[j]
-        if a1 - a0 >= 2 and b1 - b0 >= 2:
+        need = 1 if clean else 2
+        if a1 - a0 >= need and b1 - b0 >= need:
             sl, cl = _line(t[a0 : a1 + 1], y[a0 : a1 + 1])
             sr, cr = _line(t[b0 : b1 + 1], y[b0 : b1 + 1])
             if sl != sr:
@@ -231,16 +285,17 @@ def layer_period(solution, **kw) -> float:
 
     For a constant inflow the front bends at -m L (Eq. e8), so this estimates the
     layer width L = (v + v_u) r0 / (v_u theta_f). NaN if fewer than three corners.
-    The front's speed changes by only about 1/m at the m-th corner, hence the low
-    default threshold ``rel_tol = 0.05``; a grid front advances cell by cell and
-    wobbles by a few per cent over a few cells, hence the wide default fit window
-    for grid solutions (1/15 of the samples, against 1/50 for exact ones).
+    The front's speed changes by only about 1/m at the m-th corner; an exact front
+    is piecewise linear to round-off and :func:`kinks` finds every corner. A grid
+    front advances cell by cell and wobbles by a few per cent over a few cells,
+    hence, for grid solutions, the low threshold ``rel_tol = 0.05`` and the wide
+    fit window (1/15 of the samples).
     """
-    kw.setdefault("rel_tol", 0.05)
-    # The exact front is piecewise linear: a narrow window puts the corners on the
-    # events; a grid front needs the wide one to average its wobble out.
-    wide = getattr(solution, "method", "grid") == "grid"
-    kw.setdefault("window", max(4, len(solution.t) // (15 if wide else 50)))
+    # The exact front is piecewise linear: kinks' own defaults find every corner
+    # on the events. A grid front needs the wide window to average its wobble out.
+    if getattr(solution, "method", "grid") == "grid":
+        kw.setdefault("rel_tol", 0.05)
+        kw.setdefault("window", max(4, len(solution.t) // 15))
     xs = np.array([x for _, x in front_kinks(solution, **kw)])
     if xs.size < 3:
         return float("nan")

@@ -67,3 +67,17 @@ def test_integral_shift_and_sum_agree_with_sampling(ix, ys, dx):
     s = p + q
     grid = np.linspace(xs[0] - 1, xs[-1] + 4, 501)
     np.testing.assert_allclose(s(grid), p(grid) + q(grid), atol=1e-12)
+
+
+def test_sum_keeps_a_jump_at_the_first_node():
+    """r of a jump front (0 ahead of it, r0 behind) plus the h behind it: the sum is
+    0 ahead of the front, not the jump carried on for ever (the value beyond the
+    first node is its left limit), and integrals over any interval add up."""
+    r = PiecewiseLinear([-1.0, -1.0, 0.0], [0.0, 0.1, 0.1])
+    h = PiecewiseLinear([-1.0, 0.0], [0.0, 0.5])
+    q = r + h
+    assert float(q(-2.0)) == 0.0
+    assert float(q.left_limit(-1.0)) == 0.0 and float(q(-1.0)) == pytest.approx(0.1)
+    for a, b in ((-3.0, 0.0), (-1.5, -0.5), (-0.7, -0.2)):
+        want = r.integral(a, b) + h.integral(a, b)
+        assert q.integral(a, b) == pytest.approx(want, rel=1e-14, abs=1e-16)

@@ -199,8 +199,10 @@ class PiecewiseLinear:
         right = self(nodes) + other(nodes)
         xs: list[float] = []
         ys: list[float] = []
+        # A jump at the first node is kept too: it holds the value beyond the nodes
+        # (0 ahead of a jump front), which dropping it would replace by the jump.
         for u, lv, rv in zip(nodes, left, right, strict=True):
-            if lv != rv and u != nodes[0]:
+            if lv != rv:
                 xs.extend((u, u))
                 ys.extend((lv, rv))
             else:

@@ -105,7 +105,25 @@ def check_t_max(t_max: float, limit: float, what: str = "events") -> None:
         )
 
 
+def check_index(m, name: str = "m", minimum: int = 1) -> np.ndarray:
+    """Layer indices as an int array; a ValueError names any that is not an integer
+    >= ``minimum`` (the closed forms' formulas hold for those only)."""
+    if isinstance(m, bool | np.bool_):
+        raise ValueError(f"{name} = {m!r}; allowed: integers >= {minimum}")
+    arr = np.asarray(m)
+    if arr.dtype == bool or not np.issubdtype(arr.dtype, np.number):
+        raise ValueError(f"{name} = {m!r}; allowed: integers >= {minimum}")
+    num = arr.astype(float)
+    bad = ~np.isfinite(num) | (num != np.round(num)) | (num < minimum)
+    if bad.any():
+        value = arr[bad].flat[0].item()
+        raise ValueError(f"{name} = {value!r}; allowed: integers >= {minimum}")
+    return num.astype(np.int64)
+
+
 def check_scalar_t(t, name: str = "t") -> float:
+    if isinstance(t, bool | np.bool_):
+        raise ValueError(f"{name} = {t!r}; a time must be a number, not a bool")
     arr = check_t(t, name)
     if arr.ndim != 0:
         raise ValueError(

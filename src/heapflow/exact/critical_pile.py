@@ -46,6 +46,7 @@ from ..physics import (
 from ..profiles import PiecewiseLinear
 from ._common import (
     MAX_EVENTS,
+    check_index,
     check_scalar_t,
     check_scales,
     check_t,
@@ -217,6 +218,8 @@ class CriticalPileSolution:
         out = []
         start, m = 0.0, 0
         first = float(self._t_odd(0))
+        if t_max == 0.0:
+            return out  # no interval has length: the same for every case
         if first > 0.0:
             out.append((0.0, min(first, t_max), 0.0, FrontKind.MOTIONLESS))
         start = first
@@ -319,6 +322,7 @@ class CriticalPileSolution:
         birth at the front, t_{2m-1}, until it leaves through the wall, t_{2m+2}^-; the
         critical band m lives from t_{2m+1}^- to t_{2m+2}; the initial pile until t_0.
         """
+        m_max = int(check_index(m_max, "m_max", 0))
         v, _, th, s = self._consts()
         out = [(0.0, float(self._t_even(0)), th)]
         for m in range(0, m_max + 1):

@@ -20,6 +20,7 @@ from ..physics import deposit_slope, layer_thickness, layer_width, time_scale
 from ..profiles import PiecewiseLinear
 from ._common import (
     MAX_EVENTS,
+    check_index,
     check_scalar_t,
     check_scales,
     check_t,
@@ -132,7 +133,7 @@ class EmptyConstant:
         t_max = check_scalar_t(t_max, "t_max")
         check_t_max(t_max, float(self.event_time(MAX_EVENTS)), "front intervals")
         v, vu, _, _ = self._consts()
-        out = []
+        out: list[tuple[float, float, float, FrontKind]] = []
         m = 0
         start = 0.0
         while start < t_max:
@@ -211,22 +212,25 @@ class EmptyConstant:
     # ------------------------------------------------------- slope formulas
     def static_slope(self, m):
         """theta_h on t_{2m-3} < t < t_{2m}: (1 - v/(m (v+v_u))) theta_f, Eq. (e12)."""
+        m = check_index(m).astype(float)
         v, _, th, s = self._consts()
-        return (1.0 - v / (np.asarray(m, dtype=float) * s)) * th
+        return (1.0 - v / (m * s)) * th
 
     def total_slope_wall(self, m):
         """theta_{h+r} on t_{2m-2} < t < t_{2m} (near the wall), Eq. (e131), line 1."""
+        m = check_index(m).astype(float)
         v, vu, th, s = self._consts()
-        return (1.0 + (vu - v) / (np.asarray(m, dtype=float) * s)) * th
+        return (1.0 + (vu - v) / (m * s)) * th
 
     def total_slope_front(self, m):
         """theta_{h+r} on t_{2m-1} < t < t_{2m+1} (near the front), Eq. (e131)."""
+        m = check_index(m).astype(float)
         v, vu, th, s = self._consts()
-        m = np.asarray(m, dtype=float)
         return (1.0 + (vu - v) / (m * s) + v**2 / (m * (m + 1.0) * s**2)) * th
 
     def static_slope_segments(self, m_max: int) -> list[tuple[float, float, float]]:
         """(t_start, t_end, theta_h) for m = 1..m_max, Eq. (e12) (Fig. 3)."""
+        m_max = int(check_index(m_max, "m_max", 0))
         out = []
         for m in range(1, m_max + 1):
             start = 0.0 if m == 1 else float(self.event_time(2 * m - 3))
@@ -237,6 +241,7 @@ class EmptyConstant:
 
     def total_slope_segments(self, m_max: int) -> list[tuple[float, float, float]]:
         """(t_start, t_end, theta_{h+r}) of both families of Eq. (e131) (Fig. 3)."""
+        m_max = int(check_index(m_max, "m_max", 0))
         out = []
         for m in range(1, m_max + 1):
             out.append(

@@ -78,8 +78,10 @@ class EmptyLinear:
     def front_intervals(
         self, t_max: float
     ) -> list[tuple[float, float, float, FrontKind]]:
-        """One interval: the front moves continuously at -v_d."""
+        """One interval: the front moves continuously at -v_d ([] for t_max = 0)."""
         t_max = check_scalar_t(t_max, "t_max")
+        if t_max == 0.0:
+            return []
         return [(0.0, t_max, -self.front_speed, FrontKind.CONTINUOUS)]
 
     def r(self, x, t):

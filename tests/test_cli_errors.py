@@ -77,3 +77,39 @@ def test_sweep_with_a_list_kind_is_one_line(tmp_path, capsys):
     assert code == 2 and out == ""
     assert_one_line(err, "sw.toml", "[inflow] kind", "'constant'")
     assert set(tmp_path.iterdir()) == before
+
+
+def test_sweep_refuses_a_zero_worker_count_even_with_nothing_to_do(capsys, tmp_path):
+    # The library checked it only when some run was left to compute.
+    code, out, err = run(capsys, "sweep", str(tmp_path / "s.toml"), "--workers", "0")
+    assert code == 2 and out == ""
+    assert_one_line(err, "--workers 0", ">= 1")
+
+
+def test_sigterm_during_run_leaves_no_temporary_directory(
+    tmp_path, monkeypatch, capsys
+):
+    # SIGTERM (kill, a job scheduler) killed the process at once and left the
+    # hidden .OUT.tmp-* directory the outputs were being built in.
+    import os
+    import signal
+
+    from heapflow import runner
+
+    cfg = tmp_path / "case.toml"
+    cfg.write_text(default_config_text("empty"))
+
+    def killed(*args, **kwargs):
+        os.kill(os.getpid(), signal.SIGTERM)
+        raise AssertionError("SIGTERM was not delivered")  # pragma: no cover
+
+    monkeypatch.setattr(runner, "write_figures", killed)
+    before = signal.getsignal(signal.SIGTERM)
+    out = tmp_path / "out"
+    argv = ["run", str(cfg), "--out", str(out), "--no-progress"]
+    argv += ["--set", "solver.dx=0.02", "--set", "output.n_eval=11"]
+    code, _, err = run(capsys, *argv)
+    assert code == 128 + signal.SIGTERM
+    assert "terminated" in err and "Traceback" not in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["case.toml"]
+    assert signal.getsignal(signal.SIGTERM) == before  # restored after main()

@@ -63,14 +63,17 @@ def test_linear_json(capsys):
         (["exact", "empty"], "--r0 is required"),
         (["exact", "linear", "--r0", "0.1"], "--v0 is required"),
         (["exact", "critical", "--r0", "0.1"], "--d is required"),
-        (["exact", "critical", "--r0", "0.1", "--d", "-2"], "CriticalPile.d = -2.0"),
+        (
+            ["exact", "critical", "--r0", "0.1", "--d", "-2"],
+            "--d = -2.0; allowed: a finite",
+        ),
         (["exact", "empty", "--r0", "0.1", "--t-max", "-1"], "--t-max = -1.0"),
         (["exact", "empty", "--r0", "abc"], "invalid float value"),
         (["exact", "sideways", "--r0", "1"], "invalid choice"),
         (["exact", "empty", "--r0", "nan"], "r0"),
         (["exact", "empty", "--r0", "0.1", "--t-max", "0"], "--t-max = 0.0"),
         (["exact", "linear", "--v0", "0.1", "--t-max", "0"], "--t-max = 0.0"),
-        (["exact", "empty", "--r0", "0.1", "--t-max", "inf"], "t_max = inf"),
+        (["exact", "empty", "--r0", "0.1", "--t-max", "inf"], "--t-max = inf; allowed"),
         # Finite inputs whose scales overflow: the input is named, not a traceback.
         (["exact", "empty", "--r0", "0.1", "--v", "1e308"], "Material.v = 1e+308"),
         (["exact", "empty", "--r0", "1e308"], "r0 = 1e+308"),
@@ -98,6 +101,17 @@ def test_linear_json(capsys):
             "t_max = 1e+300",
         ),
         (["exact", "critical", "--r0", "0.1", "--d", "0"], "heapflow exact empty"),
+        # The closed forms need r0, v0, d > 0: the flag and that range, not the
+        # dataclass's ">= 0" (0 is refused too).
+        (["exact", "empty", "--r0", "-1"], "--r0 = -1.0; allowed: a finite number > 0"),
+        (["exact", "empty", "--r0", "0"], "--r0 = 0.0; allowed: a finite number > 0"),
+        (["exact", "critical", "--r0", "-0.1", "--d", "1"], "--r0 = -0.1; allowed"),
+        (
+            ["exact", "linear", "--v0", "-1"],
+            "--v0 = -1.0; allowed: a finite number > 0",
+        ),
+        (["exact", "critical", "--r0", "0.1", "--d", "nan"], "--d = nan; allowed"),
+        (["exact", "linear", "--v0", "0.1", "--t-max", "nan"], "--t-max = nan"),
     ],
 )
 def test_errors_are_one_line_and_exit_2(capsys, argv, message):
@@ -115,7 +129,7 @@ def test_console_script_exit_code_and_version():
         text=True,
     )
     assert proc.returncode == 2
-    assert "Traceback" not in proc.stderr and "ConstantInflow.r0 = -1.0" in proc.stderr
+    assert "Traceback" not in proc.stderr and "--r0 = -1.0" in proc.stderr
     proc = subprocess.run(
         [sys.executable, "-m", "heapflow.cli", "--version"],
         capture_output=True,

@@ -82,6 +82,11 @@ def _edit(old: str, new: str) -> str:
     return GOOD.replace(old, new, 1)
 
 
+# GOOD without its line r0 = ... (of the constant inflow).
+_NO_R0 = "".join(
+    line for line in GOOD.splitlines(keepends=True) if not line.startswith("r0 =")
+)
+
 # (name, config text, extra CLI args, a word the one-line message must contain)
 BAD = [
     ("unknown key", _edit("v = 1.0", "vv = 1.0"), [], "'vv'"),
@@ -145,6 +150,41 @@ BAD = [
     ("--set n_eval bool", GOOD, ["--set", "output.n_eval=true"], "n_eval = True"),
     # The grid's n_record is a solve() option, not a config key.
     ("--set solver.n_record", GOOD, ["--set", "solver.n_record=3.7"], "'n_record'"),
+    # A table's columns have no default: a forgotten h must not become the
+    # dataclass's example nodes.
+    (
+        "table pile without h",
+        _edit('kind = "empty"', 'kind = "table"\nx = [-1.0, 0.0]'),
+        [],
+        "[initial] kind = 'table' needs the key 'h'",
+    ),
+    (
+        "table pile without x",
+        _edit('kind = "empty"', 'kind = "table"\nh = [0.0, 0.3]'),
+        [],
+        "needs the key 'x'",
+    ),
+    (
+        "table inflow without r0",
+        _NO_R0.replace('kind = "constant"', 'kind = "table"\nt = [0.0, 1.0]', 1),
+        [],
+        "[inflow] kind = 'table' needs the key 'r0'",
+    ),
+    (
+        "--set inflow.kind=table alone",
+        _NO_R0,
+        ["--set", "inflow.kind=table"],
+        "needs the key 't'",
+    ),
+    # numpy said only "Maximum allowed size exceeded"; 1e8 filled the memory.
+    (
+        "--set huge n_eval",
+        GOOD,
+        ["--set", "output.n_eval=99999999999999999999"],
+        "n_eval = 99999999999999999999; allowed: an integer in [2, 100000]",
+    ),
+    ("--set n_eval 1e8", GOOD, ["--set", "output.n_eval=100000000"], "[output]"),
+    ("--out blank", GOOD, ["--out", "  "], "--out '  '"),
     ("unwritable --out", GOOD, ["--out", "FILE/sub"], "--out"),
     ("--out is a file", GOOD, ["--out", "FILE"], "--out"),
 ]
@@ -229,3 +269,25 @@ def test_table_pile_with_a_rolling_layer_round_trips(tmp_path):
     bad = text.replace("r = [0.0, 0.05]", "r = [0.0, -0.05]")
     with pytest.raises(ConfigError, match=r"\[initial\] TablePile\.r\[1\] = -0\.05"):
         loads_config(bad)
+
+
+def test_empty_out_is_named_as_given(tmp_path, capsys, monkeypatch):
+    # Path("") is "."; the message named the working directory instead.
+    cfg = tmp_path / "case.toml"
+    cfg.write_text(GOOD)
+    monkeypatch.chdir(tmp_path)
+    assert main(["run", str(cfg), "--out", "", "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert "--out ''" in err and "working directory" not in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["case.toml"]
+
+
+def test_table_kinds_with_all_columns_still_load():
+    text = GOOD.replace(
+        'kind = "empty"', 'kind = "table"\nx = [-1.0, 0.0]\nh = [0.0, 0.3]'
+    )
+    assert loads_config(text).initial == TablePile(x=(-1.0, 0.0), h=(0.0, 0.3))
+    text = _NO_R0.replace(
+        'kind = "constant"', 'kind = "table"\nt = [0.0, 1.0]\nr0 = [0.1, 0.0]', 1
+    )
+    assert loads_config(text).inflow == TableInflow(t=(0.0, 1.0), r0=(0.1, 0.0))

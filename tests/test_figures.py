@@ -363,3 +363,73 @@ def test_grid_overlay_draws_the_run_under_the_exact_lines(sampled):
     fig2 = FIGURES[2](grid=sol)
     assert len(fig2.axes[0].lines) == len(FIGURES[2]().axes[0].lines) + 1
     assert set(OVERLAYS) == {1, 2, 5, 6}
+
+
+# ------------------------------------------------------------------ the cone
+
+
+@pytest.fixture(scope="module")
+def cone_run():
+    import heapflow as hf
+
+    model = hf.Model(geometry="axisymmetric", feed_radius=0.5)
+    return hf.solve(hf.Problem(model=model), 1.0, dx=0.01)
+
+
+def test_cone_plots_draw_the_foot_at_x_not_at_its_radius(cone_run):
+    # Solution.front of the cone is the radius rho_f = a - x_f > 0: drawn as x the
+    # (t, x) diagram showed no front and the profiles an axis of width 1e-12.
+    sol = cone_run
+    x_f = 0.5 - sol.front
+    ax = plot_spacetime(sol)
+    front = next(line for line in ax.lines if line.get_label().startswith("front"))
+    assert np.allclose(front.get_ydata(), x_f)
+    lo, hi = ax.get_ylim()
+    assert hi == 0.0 and lo < float(x_f.min()) < 0.0
+    ax = plot_profiles(sol, [0.5, 1.0])
+    lo, _ = ax.get_xlim()
+    assert lo < float(x_f[-1]) < 0.0 and lo > 2 * float(x_f[-1])
+
+
+def test_cone_mass_plot_is_in_volumes(cone_run):
+    ax = plot_mass(cone_run)
+    assert "L$^3$" in ax.get_ylabel()
+    planar = plot_mass(sample_closed_form(*_case_i_sampling()))
+    assert "L$^2$" in planar.get_ylabel()
+
+
+def _case_i_sampling():
+    problem, t_end = paper_problems()["i"]
+    cf = exact.empty_constant(PAPER.material, R0)
+    return cf, problem, np.linspace(0.0, t_end, 11), np.linspace(-1.2, 0.0, 121)
+
+
+def test_slopes_of_a_long_grid_run_scan_at_most_1000_output_times(monkeypatch):
+    # One profile scan per output time made n_eval = 1e5 take minutes.
+    import heapflow as hf
+    from heapflow.figures import plots
+
+    sol = hf.solve(hf.Problem(), 1.0, dx=0.02, t_eval=np.linspace(0.0, 1.0, 3001))
+    scanned = []
+    real = plots.state_slopes
+
+    def counting(src, t, field="h"):
+        scanned.append(t)
+        return real(src, t, field)
+
+    monkeypatch.setattr(plots, "state_slopes", counting)
+    plot_slopes(sol, fields=("h",))
+    assert 900 <= len(scanned) <= 1000
+    assert set(scanned) <= set(sol.t.tolist()) and max(scanned) == 1.0
+
+
+def test_paper_formats_given_twice_are_written_once(tmp_path):
+    # "png,PNG" listed every figure twice in report.html.
+    from heapflow.figures.bundle import write_paper
+
+    out = write_paper(
+        tmp_path / "p", ["png", " PNG"], progress=False, solvers=False, movies=False
+    )
+    html = (out / "report.html").read_text(encoding="utf-8")
+    assert html.count("href='fig1.png'") == 1
+    assert sorted(p.name for p in out.glob("fig1.*")) == ["fig1.png"]

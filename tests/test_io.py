@@ -99,3 +99,26 @@ def test_the_cone_is_saved_with_volumes_and_a_radius():
     assert "radius" in ds["front"].attrs["long_name"]
     planar = io.to_dataset(hf.solve(hf.Problem(), 0.5))
     assert planar["total"].attrs["units"] == "L^2"
+
+
+def test_save_and_load_name_a_directory_and_an_empty_name(tmp_path):
+    # Saving onto a directory raised IsADirectoryError naming "<dir>.part".
+    sol = hf.solve(PROBLEMS[0], 0.2, dx=0.02)
+    (tmp_path / "adir").mkdir()
+    with pytest.raises(ValueError, match=r"'.*adir': it is a directory"):
+        io.save(sol, tmp_path / "adir")
+    with pytest.raises(ValueError, match=r"cannot save to '': give the name of a file"):
+        io.save(sol, "")
+    with pytest.raises(ValueError, match=r"adir.*it is a directory, not a file"):
+        io.load(tmp_path / "adir")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["adir"]
+    assert list((tmp_path / "adir").iterdir()) == []
+
+
+def test_an_unwritable_target_is_a_value_error_naming_it():
+    # /proc refuses new files even to root: the message names the file asked for,
+    # not its temporary ".part" twin.
+    sol = hf.solve(PROBLEMS[0], 0.2, dx=0.02)
+    with pytest.raises(ValueError, match=r"cannot save to '/proc/hf-x\.nc': ") as info:
+        io.save(sol, "/proc/hf-x.nc")
+    assert ".part" not in str(info.value)

@@ -213,3 +213,18 @@ def test_foot_of_a_jump_and_of_a_ramp():
     ramp = hf.PiecewiseLinear([-2.0, -1.0, 0.0], [0.0, 0.3, 0.5])
     assert foot(jump) == -1.0
     assert foot(ramp) == -2.0
+
+
+@pytest.mark.parametrize("t_max", [math.nan, math.inf, -1.0, True, "abc"])
+def test_a_bad_t_max_is_named_as_on_the_page(model, t_max):
+    # It was "OutputSpec.t_end = nan", and t_max = True ran to t = 1.
+    sc = Scenario(t_max=t_max)
+    with pytest.raises(ValueError, match=r"^t_max = .*finite number > 0"):
+        model.result(sc)
+
+
+def test_frame_at_nan_is_the_first_frame(model):
+    # sol.sol(nan) raised: max(nan, 0.0) keeps the NaN.
+    res = model.result(Scenario(t_max=1.0))
+    frame = model.frame(res, math.nan)
+    assert frame.t == 0.0 and frame.front == model.frame(res, 0.0).front

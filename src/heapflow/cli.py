@@ -62,10 +62,28 @@ def _exact_report(args) -> dict:
 
     material = Material(v=args.v, v_u=args.v_u, theta_f=args.theta_f)
     # t = 0 is a valid time for the library, but an empty listing is no answer.
-    if args.t_max is not None and not args.t_max > 0:
+    if args.t_max is not None and not (math.isfinite(args.t_max) and args.t_max > 0):
         raise CliError(
-            f"--t-max = {args.t_max!r}; it must be > 0 (the last event time to list)"
+            f"--t-max = {args.t_max!r}; allowed: a finite number > 0 (the last event "
+            "time to list)"
         )
+    # The closed forms need r0, v0 and d > 0 (the library's own messages say >= 0
+    # for r0 and d, which the dataclasses allow): name the flag and the true range.
+    for flag, value, what in (
+        ("--r0", args.r0, "input thickness [L]"),
+        ("--v0", args.v0, "input growth rate [L/T]"),
+        ("--d", args.d, "size of the critical pile [L]"),
+    ):
+        if value is not None and not (math.isfinite(value) and value > 0):
+            hint = (
+                "; a critical pile of size 0 is the empty bed: use "
+                "'heapflow exact empty'"
+                if flag == "--d" and value == 0 and args.case == "critical"
+                else ""
+            )
+            raise CliError(
+                f"{flag} = {value!r}; allowed: a finite number > 0 ({what}){hint}"
+            )
     report: dict = {
         "case": args.case,
         "material": {"v": material.v, "v_u": material.v_u, "theta_f": material.theta_f},
@@ -110,13 +128,6 @@ def _exact_report(args) -> dict:
     else:
         if args.d is None:
             raise CliError("--d is required for the 'critical' case")
-        if args.d == 0:
-            # The closed form holds, but every event pair collapses (t1- = t1, ...):
-            # the listing of case (i) says the same without the doubled rows.
-            raise CliError(
-                "--d = 0.0: a critical pile of size 0 is the empty bed; use "
-                "'heapflow exact empty' (allowed: --d > 0)"
-            )
         sol = exact.critical_pile(material, args.r0, args.d)
         t_max = args.t_max if args.t_max is not None else sol.event_time("t8")
         report["inflow"] = {"r0": sol.r0}
@@ -366,7 +377,10 @@ def _add_sweep(sub) -> None:
         help="existing Dask scheduler, tcp://host:port",
     )
     p.add_argument(
-        "--workers", type=int, metavar="N", help="local worker processes (1: serial)"
+        "--workers",
+        type=int,
+        metavar="N",
+        help="local worker processes (1: serial)",
     )
     p.add_argument("--out", help="output directory (default: <sweep stem>-sweep)")
     p.add_argument("--csv", action="store_true", help="also write results.csv")
@@ -379,6 +393,11 @@ def _add_sweep(sub) -> None:
 
 def _run_sweep(args) -> int:
     from .sweeps import run_sweep_file
+
+    # The library checks it only when some run is left to compute; a rerun with
+    # everything reused took --workers 0 silently.
+    if args.workers is not None and args.workers < 1:
+        raise CliError(f"--workers {args.workers}: an integer >= 1 is required")
 
     result = run_sweep_file(
         args.sweep,
@@ -416,9 +435,58 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+class _Terminated(BaseException):
+    """SIGTERM or SIGHUP: unwinds like Ctrl-C, so temporary outputs are removed."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signum)
+        self.signum = signum
+
+
+def _raise_terminated(signum, frame) -> None:
+    raise _Terminated(signum)
+
+
+def _catch_termination() -> dict:
+    """Turn SIGTERM and SIGHUP into :class:`_Terminated`; returns the old handlers.
+
+    Their default action kills the process at once, leaving the ``.OUT.tmp-*``
+    directory that ``paper`` and ``run`` build their outputs in. Raised as an
+    exception instead, the ``except BaseException`` of those commands removes it.
+    Only in the main thread (``signal`` allows nothing else), and only where the
+    signal is not ignored (``nohup``).
+    """
+    import signal
+    import threading
+
+    old = {}
+    if threading.current_thread() is not threading.main_thread():
+        return old
+    for name in ("SIGTERM", "SIGHUP"):
+        signum = getattr(signal, name, None)
+        if signum is None or signal.getsignal(signum) is signal.SIG_IGN:
+            continue
+        old[signum] = signal.signal(signum, _raise_terminated)
+    return old
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the ``heapflow`` command; returns the exit code (2 on a user error)."""
     parser = build_parser()
+    old_handlers = _catch_termination()
+    try:
+        return _main(parser, argv)
+    except _Terminated as exc:
+        print("heapflow: terminated", file=sys.stderr)
+        return 128 + exc.signum
+    finally:
+        import signal
+
+        for signum, handler in old_handlers.items():
+            signal.signal(signum, handler)
+
+
+def _main(parser: argparse.ArgumentParser, argv: Sequence[str] | None) -> int:
     try:
         args = parser.parse_args(argv)
         if getattr(args, "func", None) is None:

@@ -47,6 +47,7 @@ from .params import (
 
 __all__ = [
     "CASES",
+    "MAX_N_EVAL",
     "Config",
     "ConfigError",
     "OutputSpec",
@@ -68,6 +69,8 @@ __all__ = [
 CASES = ("empty", "linear", "critical")
 METHODS = ("grid", "exact")
 SCHEMES = ("characteristic", "upwind", "muscl")
+#: Most output times a run may keep (``[output] n_eval``).
+MAX_N_EVAL = 100_000
 
 
 class ConfigError(ValueError):
@@ -151,8 +154,8 @@ class OutputSpec:
         Instants of the profile figure [T], sorted, in [0, t_end]; empty: five evenly
         spaced instants.
     n_eval : int
-        Number of evenly spaced output times stored in the solution (>= 2); the
-        ``times`` are added to them.
+        Number of evenly spaced output times stored in the solution, in
+        [2, :data:`MAX_N_EVAL`]; the ``times`` are added to them.
     """
 
     t_end: float = 2.0
@@ -174,8 +177,13 @@ class OutputSpec:
         object.__setattr__(self, "times", times)
         if isinstance(self.n_eval, bool) or not isinstance(self.n_eval, int):
             raise ValueError(f"OutputSpec.n_eval = {self.n_eval!r}; an integer >= 2")
-        if self.n_eval < 2:
-            raise ValueError(f"OutputSpec.n_eval = {self.n_eval!r}; it must be >= 2")
+        if not 2 <= self.n_eval <= MAX_N_EVAL:
+            # Every output time is a full profile in memory and in solution.nc: 1e5
+            # of them already take minutes and gigabytes; far more never finish.
+            raise ValueError(
+                f"OutputSpec.n_eval = {self.n_eval!r}; allowed: an integer in "
+                f"[2, {MAX_N_EVAL}]"
+            )
 
     def profile_times(self) -> tuple[float, ...]:
         """The instants of the profile figure [T]."""
@@ -332,7 +340,20 @@ def _kinded(where: str, kinds, table: Mapping) -> Any:
             f"[{where}] unknown key {unknown[0]!r} for kind = {kind!r}; valid keys: "
             f"{valid}"
         )
+    # A table's columns have no meaningful default: the dataclass's example nodes
+    # would silently replace a column the user forgot (x given, h not).
+    for key in _TABLE_COLUMNS.get((where, kind), ()):
+        if key not in rest:
+            note = _COMMENTS.get((where, key), "")
+            raise ConfigError(
+                f"[{where}] kind = {kind!r} needs the key {key!r}: a list of numbers, "
+                f"one per node" + (f" ({note})" if note else "")
+            )
     return _build(f"{where}", cls, fields, rest)
+
+
+#: The columns a table kind must give (``r`` of a TablePile is optional).
+_TABLE_COLUMNS = {("inflow", "table"): ("t", "r0"), ("initial", "table"): ("x", "h")}
 
 
 def from_dict(data: Mapping[str, Any]) -> Config:

@@ -220,16 +220,29 @@ def from_dataset(ds) -> Solution:
 def save(solution: Solution, path) -> Path:
     """Write the solution to NetCDF at ``path`` (written to a temporary file first,
     then renamed, so a failed write leaves nothing half-written)."""
+    text = str(path)
     path = Path(path)
+    if not text.strip() or path.name in ("", ".", ".."):
+        raise ValueError(f"cannot save to {text!r}: give the name of a file")
+    if path.is_dir():
+        raise ValueError(
+            f"cannot save to {text!r}: it is a directory; give a file name, e.g. "
+            f"{str(path / 'solution.nc')!r}"
+        )
     if not path.parent.is_dir():
         raise ValueError(
-            f"cannot save to {str(path)!r}: the directory {str(path.parent)!r} does "
+            f"cannot save to {text!r}: the directory {str(path.parent)!r} does "
             "not exist"
         )
+    dataset = to_dataset(solution)
     tmp = path.with_name(path.name + ".part")
     try:
-        to_dataset(solution).to_netcdf(tmp, engine="netcdf4")
+        dataset.to_netcdf(tmp, engine="netcdf4")
         tmp.replace(path)
+    except OSError as exc:
+        # A read-only directory, a full disk: name the file asked for, not the
+        # temporary one.
+        raise ValueError(f"cannot save to {text!r}: {exc.strerror or exc}") from None
     finally:
         if tmp.exists():
             tmp.unlink()
@@ -241,6 +254,8 @@ def load(path) -> Solution:
     import xarray as xr
 
     path = Path(path)
+    if path.is_dir():
+        raise ValueError(f"cannot load {str(path)!r}: it is a directory, not a file")
     if not path.is_file():
         raise ValueError(f"cannot load {str(path)!r}: no such file")
     try:

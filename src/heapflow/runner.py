@@ -59,8 +59,9 @@ def prepare(
         except ValueError as exc:
             raise ConfigError(f"--method: {exc}") from None
         config = dataclasses.replace(config, solver=solver)
-    out_dir = Path(out) if out is not None else Path(f"{Path(config_path).stem}-run")
-    out_dir = check_out_dir(out_dir)
+    # The text itself, not Path(out): Path("") is ".", and the message would name
+    # the working directory instead of the empty --out the user gave.
+    out_dir = check_out_dir(out if out is not None else f"{Path(config_path).stem}-run")
     check_method(config.solver.method)
     return config, out_dir
 

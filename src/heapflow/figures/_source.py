@@ -79,11 +79,26 @@ class Source:
             return self.obj.sol(t) if self.obj.dense is not None else None
         return self.obj.profiles(t)
 
+    @property
+    def is_cone(self) -> bool:
+        """A run of the conical pile (``Model(geometry="axisymmetric")``)."""
+        if not self.is_solution:
+            return False
+        model = getattr(self.obj.problem, "model", None)
+        return getattr(model, "geometry", "planar") == "axisymmetric"
+
     def front(self, t) -> np.ndarray:
-        """Foot of the pile at times ``t`` [L]."""
+        """Foot of the pile at times ``t``, as a position x_f <= 0 [L].
+
+        ``Solution.front`` of the cone is the radius rho_f = a - x_f of the foot; the
+        plots draw against x, so it is turned back into x_f = a - rho_f here.
+        """
         t = np.asarray(t, dtype=float)
         if self.is_solution:
-            return np.interp(t, self.obj.t, self.obj.front)
+            front = np.asarray(self.obj.front, dtype=float)
+            if self.is_cone:
+                front = float(self.obj.problem.model.feed_radius) - front
+            return np.interp(t, self.obj.t, front)
         return np.asarray(self.obj.front(t), dtype=float)
 
     def events(self, t_max: float) -> list:

@@ -123,7 +123,7 @@ def check_out_dir(out: str | Path) -> Path:
     with one line.
     """
     if str(out).strip() == "":
-        raise ValueError("--out '': give the name of an output directory")
+        raise ValueError(f"--out {str(out)!r}: give the name of an output directory")
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise ValueError(f"--out {str(out)!r} exists and is not a directory")
@@ -230,7 +230,8 @@ def write_paper(
     Path
         ``out``.
     """
-    formats = [f.strip().lower() for f in formats if f.strip()]
+    # Each format once, in the order given ("png,png" is one set of PNGs).
+    formats = list(dict.fromkeys(f.strip().lower() for f in formats if f.strip()))
     bad = [f for f in formats if f not in FORMATS]
     if bad or not formats:
         raise ValueError(

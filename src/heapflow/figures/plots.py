@@ -258,6 +258,10 @@ def state_slopes(src, t: float, field: str = "h") -> list[tuple[float, float, fl
     return array_slopes(x, h if field == "h" else h + r, _theta_f(src))
 
 
+#: Most output times of a grid run that :func:`plot_slopes` scans.
+_MAX_GRID_TIMES = 1000
+
+
 def plot_slopes(
     obj,
     t_max: float | None = None,
@@ -279,7 +283,8 @@ def plot_slopes(
     ax : matplotlib Axes, optional
     fields : sequence of {"h", "h+r"}
     n_times : int
-        Number of instants sampled for a closed form or an exact run.
+        Number of instants sampled for a closed form or an exact run. A grid run
+        uses its output times (evenly thinned to at most 1000 of them).
 
     Returns
     -------
@@ -291,6 +296,11 @@ def plot_slopes(
     if src.is_solution and src.obj.dense is None:
         tt = np.asarray(src.obj.t)
         tt = tt[(tt > 0) & (tt <= t_max)]
+        if tt.size > _MAX_GRID_TIMES:
+            # One profile scan per output time: [output] n_eval = 1e5 took minutes
+            # for dots that overlap anyway. Keep evenly spaced output times.
+            pick = np.linspace(0, tt.size - 1, _MAX_GRID_TIMES).round().astype(int)
+            tt = tt[np.unique(pick)]
     else:
         tt = np.linspace(t_max / n_times, t_max, n_times)
     style = {
@@ -318,8 +328,8 @@ def plot_slopes(
 def plot_mass(obj, t_max: float | None = None, ax=None):
     """Grain balance, Eq. (e2001): the integral of h + r against what was poured.
 
-    The left axis shows both amounts [L^2]; the right axis the defect total - poured,
-    relative to the poured amount.
+    The left axis shows both amounts [L^2] (volumes [L^3] for the cone); the right
+    axis the defect total - poured, relative to the poured amount.
 
     Parameters
     ----------
@@ -351,9 +361,15 @@ def plot_mass(obj, t_max: float | None = None, ax=None):
             alpha=0.35,
             label="poured + initial",
         )
-        ax.plot(m["t"], m["total"], color=S.C_H, ls="--", label="$\\int (h + r)\\,dx$")
+        # The cone's amounts are volumes, 2 pi int rho (h + r) d rho [L^3].
+        total_label = (
+            "$2\\pi\\int \\rho\\,(h + r)\\,d\\rho$"
+            if src.is_cone
+            else "$\\int (h + r)\\,dx$"
+        )
+        ax.plot(m["t"], m["total"], color=S.C_H, ls="--", label=total_label)
         ax.set_xlabel("time $t$ [T]")
-        ax.set_ylabel("grains [L$^2$]")
+        ax.set_ylabel("grains [L$^3$]" if src.is_cone else "grains [L$^2$]")
         ax.set_xlim(0.0, t_max)
         ax.set_ylim(bottom=0.0)
         right = ax.twinx()

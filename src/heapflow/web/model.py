@@ -230,11 +230,18 @@ class Scenario:
         self._check_choice("method", METHODS)
         problem = self.problem()
         try:
+            # True is not a time: float(True) would quietly give t_max = 1.
+            if isinstance(self.t_max, bool | str | bytes):
+                raise TypeError
             t_end = float(self.t_max)
         except (TypeError, ValueError):
+            t_end = math.nan
+        if not (math.isfinite(t_end) and t_end > 0.0):
+            # Named as on the page (t_max), not as OutputSpec.t_end.
             raise ValueError(
-                f"t_max = {self.t_max!r}; a number > 0 is required"
-            ) from None
+                f"t_max = {self.t_max!r} (the run's t_end); a finite number > 0 is "
+                "required [T]"
+            )
         solver = SolverSpec(
             method=self.method, dx=self.dx if self.method == "grid" else None
         )
@@ -574,7 +581,10 @@ class ExplorerModel:
         A grid run gives the output time nearest ``t``.
         """
         sol = result.solution
-        t = float(min(max(float(t), 0.0), float(sol.t[-1])))
+        t = float(t)
+        if math.isnan(t):
+            t = 0.0  # max/min below would keep a NaN, which sol.sol refuses
+        t = float(min(max(t, 0.0), float(sol.t[-1])))
         closed = result.closed
         if sol.dense is not None:
             r, h = sol.sol(t)

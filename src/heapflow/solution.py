@@ -74,7 +74,8 @@ class Solution:
         return self.status == 0
 
     def sol(self, t: float) -> tuple[PiecewiseLinear, PiecewiseLinear]:
-        """The exact state ``(r, h)`` at any time (exact method only)."""
+        """The exact state ``(r, h)`` at any time 0 <= t <= t_end (exact method
+        only), also between or beyond the ``t_eval`` times; a ValueError outside."""
         if self.dense is None:
             raise ValueError(
                 f"method = {self.method!r} has no dense output; use method='exact'"

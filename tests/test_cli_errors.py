@@ -113,3 +113,18 @@ def test_sigterm_during_run_leaves_no_temporary_directory(
     assert "terminated" in err and "Traceback" not in err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["case.toml"]
     assert signal.getsignal(signal.SIGTERM) == before  # restored after main()
+
+
+def test_an_os_error_is_one_line_and_exit_code_1(monkeypatch, capsys):
+    """A full disk is not bad input (exit code 1, not 2) but still no traceback."""
+    import errno
+
+    import heapflow.cli as cli
+
+    def full(*_args, **_kw):
+        raise OSError(errno.ENOSPC, "No space left on device", "out/fig1.png")
+
+    monkeypatch.setattr(cli, "_run_config", full)
+    assert cli.main(["config", "--case", "empty"]) == 1
+    err = capsys.readouterr().err
+    assert err.strip() == "heapflow: failed: No space left on device (out/fig1.png)"

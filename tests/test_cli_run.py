@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from heapflow.cli import main
-from heapflow.config import load_config
+from heapflow.config import default_config_text, load_config
 from heapflow.figures.report import module_exists
 from heapflow.runner import FIGURE_FILES
 
@@ -153,3 +153,30 @@ def test_run_replaces_an_output_written_before_the_marker(tmp_path):
     args = [*_run_args(EXAMPLES[0], str(out)), "--set", "solver.dx=0.02"]
     assert main([*args, "--set", "output.n_eval=11"]) == 0
     assert (out / "config.toml").read_text() != "old"
+
+
+def test_an_exact_refusal_says_how_to_switch_to_the_grid(tmp_path, capsys):
+    """The solvers' refusals speak Python ("use method='grid'"); from `heapflow run`
+    the message also names the config and the flag or key that switches."""
+    cfg = tmp_path / "thin.toml"
+    cfg.write_text(default_config_text("empty"), "utf-8")
+    code = main(
+        [
+            "run",
+            str(cfg),
+            "--method",
+            "exact",
+            "--set",
+            'model.exchange="thin"',
+            "--set",
+            "model.gamma=10",
+            "--out",
+            str(tmp_path / "out"),
+            "--no-progress",
+        ]
+    )
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
+    assert "grid-only" in err and "--method grid" in err and "thin.toml" in err
+    assert not (tmp_path / "out").exists()

@@ -320,3 +320,15 @@ def test_slope_exponent_measures_the_cone_from_its_feed_ring():
     assert math.isfinite(a) and a > 0.0  # the slope relaxes towards theta_f
     planar = func(hf.solve(hf.Problem(), 100.0), None)
     assert planar == pytest.approx(0.5, abs=0.05)  # Eq. (e13)
+
+
+def test_a_worker_count_beyond_the_machine_is_refused(tmp_path, capsys):
+    """--workers 1000000 started a LocalCluster of a million processes and hung."""
+    from heapflow.sweeps.execute import MAX_WORKERS_PER_CORE, default_workers
+
+    too_many = MAX_WORKERS_PER_CORE * default_workers() + 1
+    with pytest.raises(ValueError, match=rf"--workers {too_many}: a local cluster"):
+        sweep(
+            BASE, {"inflow.r0": [0.1]}, ["front"], out=tmp_path / "o", workers=too_many
+        )
+    assert not (tmp_path / "o").exists()

@@ -503,6 +503,15 @@ def _main(parser: argparse.ArgumentParser, argv: Sequence[str] | None) -> int:
         # The reader (e.g. `| head`) went away; that is not an error of ours.
         sys.stderr.close()
         return 0
+    except (MemoryError, OSError) as exc:
+        # Not the user's input (a full disk, a read-only folder found late, no
+        # memory left): one line and exit code 1, no traceback. The commands that
+        # write outputs have already removed their half-written ones.
+        what = getattr(exc, "strerror", None) or str(exc) or type(exc).__name__
+        name = getattr(exc, "filename", None)
+        where = f" ({name})" if name else ""
+        print(f"heapflow: failed: {what}{where}", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":  # pragma: no cover

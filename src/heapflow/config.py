@@ -607,7 +607,7 @@ _COMMENTS = {
     ("solver", "scheme"): 'grid: "characteristic" (default) | "upwind" | "muscl"',
     ("output", "t_end"): "final time [T], > 0",
     ("output", "times"): "instants of the profile figure [T]; [] = five even",
-    ("output", "n_eval"): "evenly spaced output times kept in solution.nc",
+    ("output", "n_eval"): "evenly spaced output times kept in solution.nc, 2..100000",
     ("model", "exchange"): '"thick" (v_u) | "thin" (gamma r), grid only',
     ("model", "gamma"): "thin-flow exchange rate [1/T], > 0",
     ("model", "velocity"): '"constant" (v) | "linear" (v = g r / 2), grid only',

@@ -109,13 +109,24 @@ def run(
         total=4, file=sys.stderr, disable=not progress, desc="heapflow run", leave=False
     )
     bar.set_postfix_str("solve")
-    sol = solve(
-        config.problem,
-        config.output.t_end,
-        method=config.solver.method,
-        t_eval=config.output.t_eval(),
-        **config.solver.options(),
-    )
+    try:
+        sol = solve(
+            config.problem,
+            config.output.t_end,
+            method=config.solver.method,
+            t_eval=config.output.t_eval(),
+            **config.solver.options(),
+        )
+    except ValueError as exc:
+        bar.close()
+        # The solvers speak Python (method='grid'); say it as a run is told.
+        text = str(exc)
+        if "method='grid'" in text:
+            text += (
+                f" [from {str(config_path)!r}: run it with --method grid, or set "
+                '[solver] method = "grid"]'
+            )
+        raise ValueError(text) from None
     bar.update()
     tmp = Path(
         tempfile.mkdtemp(prefix=f".{out_dir.name}.tmp-", dir=out_dir.absolute().parent)

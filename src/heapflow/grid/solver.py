@@ -209,17 +209,19 @@ def check_grid_size(
     need = 8.0 * n_cells * (6 + 2 * n_out)
     if need > MAX_BYTES:
         raise ValueError(
-            f"{what} gives {n_cells} cells, which with {n_out} output times need "
-            f"about {need / 2**30:.1f} GiB; at most {MAX_BYTES / 2**30:.0f} GiB is "
-            "allowed: give a larger dx or fewer output times (t_eval)"
+            f"{what} gives {n_cells:.3g} cells, which with {n_out} output times "
+            f"need about {need / 2**30:.3g} GiB; at most {MAX_BYTES / 2**30:.0f} GiB "
+            "is allowed: give a larger dx or fewer output times (t_eval; in a "
+            "config, [solver] dx and [output] n_eval)"
         )
     updates = float(n_cells) * math.ceil(t_end / dt) * max(substeps, 1)
     if updates > max_cell_updates:
         raise ValueError(
-            f"{what} needs about {updates:.2g} cell updates ({n_cells} cells, "
-            f"{math.ceil(t_end / dt)} steps of {dt:.3g}, {substeps} sub-steps each);"
-            f" max_cell_updates = {max_cell_updates:.3g} allows fewer: give a "
-            "larger dx, a shorter t_end, or raise max_cell_updates"
+            f"{what} needs about {updates:.2g} cell updates ({n_cells:.3g} cells, "
+            f"{float(math.ceil(t_end / dt)):.3g} steps of {dt:.3g}, {substeps} "
+            f"sub-steps each); max_cell_updates = {max_cell_updates:.3g} allows "
+            "fewer: give a larger dx, a shorter t_end (in a config, [solver] dx and "
+            "[output] t_end), or raise max_cell_updates"
         )
 
 

@@ -275,6 +275,10 @@ def dask_available() -> bool:
     return find_spec("distributed") is not None and find_spec("dask") is not None
 
 
+#: Most local worker processes per core (``--workers``).
+MAX_WORKERS_PER_CORE = 4
+
+
 def default_workers() -> int:
     """The cores this process may use (a LocalCluster has one process per core)."""
     try:
@@ -358,6 +362,16 @@ def open_executor(
         isinstance(workers, bool) or not isinstance(workers, int) or workers < 1
     ):
         raise SweepError(f"--workers {workers!r}: an integer >= 1 is required")
+    limit = MAX_WORKERS_PER_CORE * default_workers()
+    if scheduler is None and workers is not None and workers > limit:
+        # A LocalCluster starts one process per worker: a million of them never
+        # came up (the sweep hung), and beyond the cores they only queue.
+        raise SweepError(
+            f"--workers {workers}: a local cluster runs one process per worker; "
+            f"allowed: 1 to {limit} ({MAX_WORKERS_PER_CORE} per core, "
+            f"{default_workers()} cores here); for more, start a Dask cluster and "
+            "give --scheduler"
+        )
     if scheduler is not None:
         check_scheduler(scheduler)
         if not dask_available():

@@ -58,6 +58,70 @@ def test_advance_matches_twin(order):
         np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-14)
 
 
+@pytest.mark.parametrize("stage", ["upwind_stage_gated", "muscl_stage_gated"])
+@pytest.mark.parametrize("n", [1, 2, 3, 7, 200])
+def test_gated_stage_matches_twin(stage, n):
+    for trial in range(5):
+        r, h = _random_state(n)
+        w = np.clip(RNG.uniform(-0.5, 1.5, n), 0.0, 1.0)
+        args = (RNG.uniform(0, 0.3), RNG.uniform(0, 0.5), RNG.uniform(0, 0.5), 0.01)
+        out_k = (np.empty(n), np.empty(n))
+        out_r = (np.empty(n), np.empty(n))
+        getattr(K, stage)(r, h, w, *args, *out_k)
+        getattr(R, stage)(r, h, w, *args, *out_r)
+        for a, b in zip(out_k, out_r, strict=True):
+            np.testing.assert_allclose(a, b, rtol=1e-13, atol=1e-15, err_msg=f"{trial}")
+            assert np.all(a >= 0.0)
+
+
+def test_gate_scales_erosion_only():
+    assert R.gate_erosion is getattr(K.gate_erosion, "py_func", K.gate_erosion)
+    ex = np.array([0.3, 0.3, -0.2, -0.2, 0.0])
+    w = np.array([0.0, 0.5, 0.0, 1.0, 0.3])
+    np.testing.assert_array_equal(R.gate_erosion(ex, w), [0.0, 0.15, -0.2, -0.2, 0.0])
+
+
+@pytest.mark.parametrize("nu", [0.05, 0.37, 0.9, 1.0])
+def test_arrival_front_moves_at_nu_cells_per_step(nu):
+    # From the wall over dry cells: after s steps the reached length is s nu cells
+    # (while r is present everywhere, so no cell is reset).
+    n = 60
+    r = np.full(n, 0.1)
+    for mod in (K, R):
+        w = np.zeros(n)
+        for s in range(1, 40):
+            mod.update_arrival(w, r, 0.1, nu)
+            assert w.sum() == pytest.approx(min(s * nu, n), rel=1e-12, abs=1e-12)
+            assert np.all((w >= 0.0) & (w <= 1.0))
+            # reached cells are a contiguous block at the wall, one partial cell
+            assert np.all(np.diff(w) >= 0.0)
+    # a dry cell is reset; no inflow, nothing new arrives at the wall
+    r[-1] = 0.0
+    for mod in (K, R):
+        w = np.ones(n)
+        mod.update_arrival(w, r, 0.0, nu)
+        assert w[-1] == 0.0 and np.all(w[:-1] == 1.0)
+
+
+@pytest.mark.parametrize("order", [1, 2])
+def test_advance_gated_matches_twin(order):
+    n = 300
+    r, h = _random_state(n)
+    w = (r > 0).astype(float) * RNG.uniform(0.0, 1.0, n)
+    r_in = RNG.uniform(0.0, 0.2, 25) * (RNG.uniform(size=25) > 0.3)
+    state_k = (r.copy(), h.copy(), w.copy())
+    state_r = (r.copy(), h.copy(), w.copy())
+    K.advance_gated(
+        *state_k, r_in, 0.4, 0.45, 0.02, order, *[np.empty(n) for _ in range(4)]
+    )
+    R.advance_gated(
+        *state_r, r_in, 0.4, 0.45, 0.02, order, *[np.empty(n) for _ in range(4)]
+    )
+    for a, b in zip(state_k, state_r, strict=True):
+        np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-14)
+    assert np.all(state_k[0] >= 0.0) and np.all(state_k[1] >= 0.0)
+
+
 # 1300 cells: several blocks of the fused sweep (K.CHAR_BLOCK cells each), so the
 # halos carried from block to block are exercised too.
 @pytest.mark.parametrize("n", [1, 2, 3, 7, 200, 1300])
@@ -135,6 +199,7 @@ def test_twins_without_jit():
         "-p",
         "no:cacheprovider",
         f"{here}::test_advance_matches_twin",
+        f"{here}::test_advance_gated_matches_twin",
         f"{here}::test_char_advance_matches_twin",
         f"{here}::test_settle_is_shared_and_exact",
     ]

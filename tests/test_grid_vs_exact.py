@@ -120,3 +120,41 @@ def test_default_dx_follows_the_grains_not_the_time_mean_of_the_inflow():
     mass = float(brief.cumulative(t_end))
     assert err < 0.02 * mass, (err, mass)
     assert abs(sol.front[-1] - run.front(t_end)) < 2.0 * dx
+
+
+@pytest.mark.parametrize("scheme", ["upwind", "muscl"])
+@pytest.mark.parametrize("n_record", [3, 2001])
+def test_courant_limited_avalanche_moves_at_v_over_a_steep_pile(scheme, n_record):
+    """Inflow onto a pile of slope 2 theta_f: the avalanche is a jump front at v.
+
+    Audit 5: the Courant-limited schemes hand a little r to the cell ahead of the
+    front in every step, and the thick-flow erosion does not shrink with r, so the
+    avalanche ran one cell per step (dx / dt): at t = 1 it had reached the pile's
+    foot at x = -4 instead of x = -1, L1(h) = 1.4 to 3.4 of the pile's 8 grains, not
+    converging, and different for each n_record (the chunks set dt). The erosion is
+    now gated by the arrival fraction of a front moving at v.
+    """
+    p = hf.Problem(
+        material=hf.Material(v=1.0, v_u=0.5, theta_f=0.5),
+        inflow=hf.ConstantInflow(r0=0.1),
+        initial=hf.TablePile(x=(-4.0, 0.0), h=(0.0, 4.0)),
+    )
+    t = 1.0
+    run = run_exact(p, t)
+    _, h_exact = run.state(t)
+    errs = []
+    for dx in (0.02, 0.01, 0.005):
+        sol = hf.solve(p, t, t_eval=[t], dx=dx, scheme=scheme, n_record=n_record)
+        edges = np.concatenate((sol.x - 0.5 * dx, [0.0]))
+        cum = np.array([h_exact.integral(edges[0], e) for e in edges])
+        errs.append(float(np.abs(sol.h[-1] - np.diff(cum) / dx).sum() * dx))
+        # nothing erodes below the front (x = -v t), up to the smeared toe
+        below = sol.x < -1.1
+        np.testing.assert_allclose(
+            sol.h[-1][below], np.diff(cum)[below] / dx, rtol=0, atol=1e-9
+        )
+    k = -np.log2(np.array([0.02, 0.01, 0.005]))
+    fit = -np.polyfit(k, np.log2(errs), 1)[0]
+    # Measured L1(h): upwind 6.7e-4, 3.6e-4, 2.1e-4 (n_record 2001), 2.6e-3, 1.3e-3,
+    # 6.4e-4 (3); muscl 4.2e-4, 2.3e-4, 1.4e-4 and 1.3e-3, 6.3e-4, 3.1e-4.
+    assert errs[-1] < 2e-3 and fit > 0.7, (errs, fit)

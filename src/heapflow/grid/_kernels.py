@@ -29,11 +29,16 @@ from numba import njit
 
 __all__ = [
     "advance",
+    "advance_gated",
     "char_advance",
     "char_step",
+    "gate_erosion",
     "muscl_stage",
+    "muscl_stage_gated",
     "settle",
+    "update_arrival",
     "upwind_stage",
+    "upwind_stage_gated",
 ]
 
 
@@ -81,8 +86,58 @@ def _mc(a, b):
     return s if a > 0.0 else -s
 
 
+@njit(cache=True, fastmath={"nnan", "ninf", "nsz"})
+def gate_erosion(ex, w):
+    """The exchange ``ex`` with its erosion (ex > 0) scaled by the arrival fraction
+    ``w`` in [0, 1]; a deposit (ex <= 0) passes unchanged.
+
+    A Courant-limited scheme (v dt/dx < 1) hands a little r to the cell ahead of a
+    jump front in every step, and the thick-flow erosion v_u (h_x - theta_f) does
+    not shrink with r: without the gate, an avalanche over a pile steeper than
+    theta_f runs one cell per step (dx / dt, not v; it depends on dt, so on cfl and
+    n_record) and never converges. ``w`` is the fraction of the cell that the
+    front, moving at v, has crossed (:func:`update_arrival`). Arithmetic only, so it
+    serves the kernels (scalars) and the twins (arrays).
+    """
+    return np.minimum(ex, ex * w)
+
+
+@njit(cache=True)
+def update_arrival(w, r, r_in, nu):
+    """Move the arrival fractions ``w`` (in place) on by one step, v dt = nu dx.
+
+    Every front of the arrival field advances exactly nu cells per step (speed v):
+    sweeping from the wall, a fully reached cell (w = 1; the wall's ghost while
+    r_in > 0) passes nu on to the cell below it, and a partly reached one takes
+    what it is passed, up to 1, and passes the excess on. A cell that holds no
+    rolling grains at the start of the step is reset to 0 first (the next front
+    reaches it anew).
+    """
+    n = w.shape[0]
+    for i in range(n):
+        if r[i] <= 0.0:
+            w[i] = 0.0
+    carry = nu if r_in > 0.0 else 0.0
+    for j in range(n):
+        i = n - 1 - j
+        if w[i] >= 1.0:
+            carry = nu
+        else:
+            filled = w[i] + carry
+            w[i] = min(1.0, filled)
+            carry = max(0.0, filled - 1.0)
+
+
 @njit(cache=True)
 def upwind_stage(r, h, r_in, nu, nu_u, theta_dx, r_out, h_out):
+    """:func:`upwind_stage_gated` with every cell reached (w = 1): no gate."""
+    upwind_stage_gated(
+        r, h, np.ones(r.shape[0]), r_in, nu, nu_u, theta_dx, r_out, h_out
+    )
+
+
+@njit(cache=True)
+def upwind_stage_gated(r, h, w, r_in, nu, nu_u, theta_dx, r_out, h_out):
     """One first-order upwind stage of Eq. (e1), written into ``r_out``, ``h_out``.
 
     ::
@@ -102,6 +157,8 @@ def upwind_stage(r, h, r_in, nu, nu_u, theta_dx, r_out, h_out):
         v_u dt / dx [-], <= 1.
     theta_dx : float
         theta_f dx [L], the rise of a critical slope across one cell.
+    w : ndarray, shape (N,)
+        Arrival fractions in [0, 1] that gate the erosion (:func:`gate_erosion`).
     r_out, h_out : ndarray, shape (N,)
         Outputs (may not alias the inputs).
     """
@@ -110,12 +167,18 @@ def upwind_stage(r, h, r_in, nu, nu_u, theta_dx, r_out, h_out):
         r_right = r[i + 1] if i + 1 < n else r_in
         r_star = r[i] + nu * (r_right - r[i])
         h_left = h[i - 1] if i > 0 else h[i]
-        ex = nu_u * ((h[i] - h_left) - theta_dx)
+        ex = gate_erosion(nu_u * ((h[i] - h_left) - theta_dx), w[i])
         r_out[i], h_out[i] = settle(r_star, h[i], ex)
 
 
 @njit(cache=True)
 def muscl_stage(r, h, r_in, nu, nu_u, theta_dx, r_out, h_out):
+    """:func:`muscl_stage_gated` with every cell reached (w = 1): no gate."""
+    muscl_stage_gated(r, h, np.ones(r.shape[0]), r_in, nu, nu_u, theta_dx, r_out, h_out)
+
+
+@njit(cache=True)
+def muscl_stage_gated(r, h, w, r_in, nu, nu_u, theta_dx, r_out, h_out):
     """One limited second-order stage of Eq. (e1), written into ``r_out``, ``h_out``.
 
     ::
@@ -131,7 +194,7 @@ def muscl_stage(r, h, r_in, nu, nu_u, theta_dx, r_out, h_out):
     exactly theta_f and no spurious erosion starts. MC face values of r lie between
     neighbouring averages, so with nu <= 1/2 r* >= 0 (positivity).
 
-    Parameters are those of :func:`upwind_stage` (here nu <= 1/2).
+    Parameters are those of :func:`upwind_stage_gated` (here nu <= 1/2).
     """
     n = r.shape[0]
     for i in range(n):
@@ -156,33 +219,49 @@ def muscl_stage(r, h, r_in, nu, nu_u, theta_dx, r_out, h_out):
         lo = min(d_minus, d_plus)
         hi = max(d_minus, d_plus)
         slope = min(max(slope, lo), hi)
-        ex = nu_u * (slope - theta_dx)
+        ex = gate_erosion(nu_u * (slope - theta_dx), w[i])
         r_out[i], h_out[i] = settle(r_star, h[i], ex)
 
 
 @njit(cache=True)
 def advance(r, h, r_in, nu, nu_u, theta_dx, order, r1, h1, r2, h2):
+    """:func:`advance_gated` with no gate: every cell counts as reached (w = 1)."""
+    w = np.ones(r.shape[0])
+    _march(r, h, w, r_in, nu, nu_u, theta_dx, order, False, r1, h1, r2, h2)
+
+
+@njit(cache=True)
+def advance_gated(r, h, w, r_in, nu, nu_u, theta_dx, order, r1, h1, r2, h2):
     """Advance ``r``, ``h`` in place by ``len(r_in)`` steps.
 
-    ``order == 1``: forward Euler with :func:`upwind_stage`. ``order == 2``: the
-    SSP Runge-Kutta 2 (Heun) average of two :func:`muscl_stage` s; the average of
-    two states with r, h >= 0 keeps r, h >= 0, and h stays frozen where r = 0 in
-    both stages.
+    ``order == 1``: forward Euler with :func:`upwind_stage_gated`. ``order == 2``:
+    the SSP Runge-Kutta 2 (Heun) average of two :func:`muscl_stage_gated` s; the
+    average of two states with r, h >= 0 keeps r, h >= 0, and h stays frozen where
+    r = 0 in both stages. Before each step the arrival fractions ``w`` (updated in
+    place) move with the front at v (:func:`update_arrival`); both stages gate
+    their erosion with them (:func:`gate_erosion`).
 
     Parameters
     ----------
     r, h : ndarray, shape (N,)
         State [L], updated in place.
+    w : ndarray, shape (N,)
+        Arrival fractions in [0, 1], updated in place (1 where grains roll at t = 0).
     r_in : ndarray, shape (n_steps,)
         Mean inflow thickness r0 over each step [L]; the grains poured in step n are
         v dt r_in[n] exactly (both RK stages use the same value).
     nu, nu_u, theta_dx : float
-        As in :func:`upwind_stage`.
+        As in :func:`upwind_stage_gated`.
     order : int
         1 or 2.
     r1, h1, r2, h2 : ndarray, shape (N,)
         Work arrays.
     """
+    _march(r, h, w, r_in, nu, nu_u, theta_dx, order, True, r1, h1, r2, h2)
+
+
+@njit(cache=True)
+def _march(r, h, w, r_in, nu, nu_u, theta_dx, order, gated, r1, h1, r2, h2):
     n = r.shape[0]
     if order == 1:
         # Ping-pong between (r, h) and (r1, h1) instead of copying back after every
@@ -190,9 +269,13 @@ def advance(r, h, r_in, nu, nu_u, theta_dx, order, r1, h1, r2, h2):
         odd = False
         for s in range(r_in.shape[0]):
             if odd:
-                upwind_stage(r1, h1, r_in[s], nu, nu_u, theta_dx, r, h)
+                if gated:
+                    update_arrival(w, r1, r_in[s], nu)
+                upwind_stage_gated(r1, h1, w, r_in[s], nu, nu_u, theta_dx, r, h)
             else:
-                upwind_stage(r, h, r_in[s], nu, nu_u, theta_dx, r1, h1)
+                if gated:
+                    update_arrival(w, r, r_in[s], nu)
+                upwind_stage_gated(r, h, w, r_in[s], nu, nu_u, theta_dx, r1, h1)
             odd = not odd
         if odd:
             for i in range(n):
@@ -200,8 +283,10 @@ def advance(r, h, r_in, nu, nu_u, theta_dx, order, r1, h1, r2, h2):
                 h[i] = h1[i]
         return
     for s in range(r_in.shape[0]):
-        muscl_stage(r, h, r_in[s], nu, nu_u, theta_dx, r1, h1)
-        muscl_stage(r1, h1, r_in[s], nu, nu_u, theta_dx, r2, h2)
+        if gated:
+            update_arrival(w, r, r_in[s], nu)
+        muscl_stage_gated(r, h, w, r_in[s], nu, nu_u, theta_dx, r1, h1)
+        muscl_stage_gated(r1, h1, w, r_in[s], nu, nu_u, theta_dx, r2, h2)
         for i in range(n):
             r[i] = 0.5 * (r[i] + r2[i])
             h[i] = 0.5 * (h[i] + h2[i])

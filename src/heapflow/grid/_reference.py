@@ -13,19 +13,27 @@ from __future__ import annotations
 
 import numpy as np
 
+from ._kernels import gate_erosion as _gate_jit
 from ._kernels import settle as _settle_jit
 
 __all__ = [
     "advance",
+    "advance_gated",
     "char_advance",
     "char_step",
+    "gate_erosion",
     "muscl_stage",
+    "muscl_stage_gated",
     "settle",
+    "update_arrival",
     "upwind_stage",
+    "upwind_stage_gated",
 ]
 
 #: The very function the kernels compile, called on arrays.
 settle = getattr(_settle_jit, "py_func", _settle_jit)
+#: The erosion gate of the Courant-limited schemes, the same function again.
+gate_erosion = getattr(_gate_jit, "py_func", _gate_jit)
 
 
 def _mc(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -33,17 +41,41 @@ def _mc(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.where(a * b <= 0.0, 0.0, np.where(a > 0.0, s, -s))
 
 
+def update_arrival(w, r, r_in, nu) -> None:
+    """Twin of :func:`heapflow.grid._kernels.update_arrival` (a scan: the excess
+    of a cell that fills is passed on to the next one, so it is a loop)."""
+    w[r <= 0.0] = 0.0
+    carry = nu if r_in > 0.0 else 0.0
+    for i in range(w.size - 1, -1, -1):
+        if w[i] >= 1.0:
+            carry = nu
+        else:
+            filled = w[i] + carry
+            w[i] = min(1.0, filled)
+            carry = max(0.0, filled - 1.0)
+
+
 def upwind_stage(r, h, r_in, nu, nu_u, theta_dx, r_out, h_out) -> None:
     """Twin of :func:`heapflow.grid._kernels.upwind_stage`."""
+    upwind_stage_gated(r, h, np.ones(r.size), r_in, nu, nu_u, theta_dx, r_out, h_out)
+
+
+def upwind_stage_gated(r, h, w, r_in, nu, nu_u, theta_dx, r_out, h_out) -> None:
+    """Twin of :func:`heapflow.grid._kernels.upwind_stage_gated`."""
     r_right = np.append(r[1:], r_in)
     r_star = r + nu * (r_right - r)
     h_left = np.concatenate((h[:1], h[:-1]))
-    ex = nu_u * ((h - h_left) - theta_dx)
+    ex = gate_erosion(nu_u * ((h - h_left) - theta_dx), w)
     r_out[:], h_out[:] = settle(r_star, h, ex)
 
 
 def muscl_stage(r, h, r_in, nu, nu_u, theta_dx, r_out, h_out) -> None:
     """Twin of :func:`heapflow.grid._kernels.muscl_stage`."""
+    muscl_stage_gated(r, h, np.ones(r.size), r_in, nu, nu_u, theta_dx, r_out, h_out)
+
+
+def muscl_stage_gated(r, h, w, r_in, nu, nu_u, theta_dx, r_out, h_out) -> None:
+    """Twin of :func:`heapflow.grid._kernels.muscl_stage_gated`."""
     rg = np.concatenate((r[:1], r, [r_in, r_in]))  # r[-1] := r[0]; ghosts N, N+1
     d = np.diff(rg)  # d[j] = rg[j+1] - rg[j]
     s = _mc(d[:-1], d[1:])  # limited slope of cells 0..N (N = the ghost)
@@ -60,19 +92,32 @@ def muscl_stage(r, h, r_in, nu, nu_u, theta_dx, r_out, h_out) -> None:
     slope = np.minimum(
         np.maximum(slope, np.minimum(d_minus, d_plus)), np.maximum(d_minus, d_plus)
     )
-    ex = nu_u * (slope - theta_dx)
+    ex = gate_erosion(nu_u * (slope - theta_dx), w)
     r_out[:], h_out[:] = settle(r_star, h, ex)
 
 
 def advance(r, h, r_in, nu, nu_u, theta_dx, order, r1, h1, r2, h2) -> None:
     """Twin of :func:`heapflow.grid._kernels.advance`."""
+    _march(
+        r, h, np.ones(r.size), r_in, nu, nu_u, theta_dx, order, False, r1, h1, r2, h2
+    )
+
+
+def advance_gated(r, h, w, r_in, nu, nu_u, theta_dx, order, r1, h1, r2, h2) -> None:
+    """Twin of :func:`heapflow.grid._kernels.advance_gated`."""
+    _march(r, h, w, r_in, nu, nu_u, theta_dx, order, True, r1, h1, r2, h2)
+
+
+def _march(r, h, w, r_in, nu, nu_u, theta_dx, order, gated, r1, h1, r2, h2) -> None:
     for value in r_in:
+        if gated:
+            update_arrival(w, r, value, nu)
         if order == 1:
-            upwind_stage(r, h, value, nu, nu_u, theta_dx, r1, h1)
+            upwind_stage_gated(r, h, w, value, nu, nu_u, theta_dx, r1, h1)
             r[:], h[:] = r1, h1
         else:
-            muscl_stage(r, h, value, nu, nu_u, theta_dx, r1, h1)
-            muscl_stage(r1, h1, value, nu, nu_u, theta_dx, r2, h2)
+            muscl_stage_gated(r, h, w, value, nu, nu_u, theta_dx, r1, h1)
+            muscl_stage_gated(r1, h1, w, value, nu, nu_u, theta_dx, r2, h2)
             r[:] = 0.5 * (r + r2)
             h[:] = 0.5 * (h + h2)
 

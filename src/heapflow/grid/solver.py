@@ -576,6 +576,10 @@ def solve_grid(
                 output(t_now)
             poured -= extra
         r, h = live_r, live_h
+    # Arrival fractions of the Courant-limited schemes: the part of each cell the
+    # front, moving at v, has crossed; erosion is gated by it (kernels.gate_erosion).
+    # Grains rolling at t = 0 have arrived.
+    arrival = (r > 0.0).astype(float)
     for t_next in stops[stops > 0.0] if order > 0 else ():
         n_steps = max(1, math.ceil((t_next - t_now) / dt_max * (1.0 - 1e-12)))
         dt = (t_next - t_now) / n_steps
@@ -588,12 +592,15 @@ def solve_grid(
             add = max(r.size, math.ceil(reach - lead) + _GUARD)
             r = np.concatenate((np.zeros(add), r))
             h = np.concatenate((np.zeros(add), h))
+            arrival = np.concatenate((np.zeros(add), arrival))
             work = [np.empty(r.size) for _ in range(4)]
             grown += 1
         edges = t_now + dt * np.arange(n_steps + 1)
         edges[-1] = t_next
         r_in = _inflow_means(problem, inflow, edges)
-        kernels.advance(r, h, r_in, v * dt / dx, vu * dt / dx, th * dx, order, *work)
+        kernels.advance_gated(
+            r, h, arrival, r_in, v * dt / dx, vu * dt / dx, th * dx, order, *work
+        )
         poured += v * dt * float(r_in.sum())
         total_steps += n_steps
         t_now = float(t_next)

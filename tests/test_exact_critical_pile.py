@@ -266,3 +266,23 @@ def test_bad_labels(label):
 def test_bad_d():
     with pytest.raises(ValueError, match=r"CriticalPile\.d = -1\.0; it must be >= 0"):
         exact.critical_pile(Material(), 0.1, -1.0)
+
+
+def test_long_time_asymptotes_are_those_of_case_i():
+    """Sec. III: the long-time asymptotes of case (ii) are those of Sec. II; the
+    exact solution approaches them (e13, e132 and the square-root front law)."""
+    mat = Material()
+    cp = exact.critical_pile(mat, 0.1, 1.0)
+    ci = exact.empty_constant(mat, 0.1)
+    t = float(cp.event_time("t2001"))
+    for name in (
+        "asymptotic_front",
+        "asymptotic_front_speed",
+        "asymptotic_static_slope",
+        "asymptotic_total_slope",
+    ):
+        assert getattr(cp, name)(t) == pytest.approx(getattr(ci, name)(t), rel=1e-15)
+    assert float(cp.front(t)) == pytest.approx(float(cp.asymptotic_front(t)), rel=2e-3)
+    x = np.linspace(0.5 * float(cp.front(t)), 0.0, 5)
+    slope = -np.diff(cp.h(x, t))[0] / np.diff(x)[0]
+    assert abs(slope) == pytest.approx(float(cp.asymptotic_static_slope(t)), rel=2e-3)

@@ -166,7 +166,8 @@ def test_front_point_at_t1_is_a_length(params):
     expected = -(material.v + material.v_u) / material.v_u * r0 / material.theta_f
     assert float(sol.front(t1)) == pytest.approx(expected, rel=1e-13)
     assert expected == pytest.approx(-material.v * t1, rel=1e-13)
-    # Doubling r0 doubles a length (and a time): a printed (v+v_u)/(v v_u) would not.
+    # Doubling v and v_u leaves the corrected (v+v_u)/v_u, so the front at t1, as it
+    # is, and halves the printed (v+v_u)/(v v_u): this tells the two forms apart.
     sol2 = exact.empty_constant(
         Material(v=2 * material.v, v_u=2 * material.v_u, theta_f=material.theta_f), r0
     )

@@ -237,7 +237,11 @@ def test_fig7_segments_are_eq_e13005():
         assert seg.t_start == pytest.approx(t_ii(f"t{2 * m + 1}-"), rel=1e-12)
         assert seg.t_end == pytest.approx(min(t_ii(f"t{2 * m + 2}"), data.t_max))
     _t, n = data.count
-    assert max(n) == 3  # "two or even three parts" (Sec. III)
+    # "two or even three parts" (Sec. III): three parts, a moving piece between two
+    # critical bands; never two moving pieces at once for d = 1.2 before t_31.
+    assert max(n) == 3
+    for k in range(len(moving) - 1):
+        assert moving[k + 1].t_start >= moving[k].t_end
 
 
 # -------------------------------------------------------------- Figs. 1, 4, 5

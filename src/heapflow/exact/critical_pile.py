@@ -421,9 +421,17 @@ class CriticalPileSolution:
         """Long-time foot -sqrt(2 v r0 t / theta_f) [L], as in case (i) (Sec. III)."""
         return self._case_i.asymptotic_front(t)
 
+    def asymptotic_front_speed(self, t):
+        """Long-time speed of the foot [L/T], as in case (i) (Sec. III)."""
+        return self._case_i.asymptotic_front_speed(t)
+
     def asymptotic_static_slope(self, t):
         """Long-time static slope, Eq. (e13) (the same as case (i), Sec. III)."""
         return self._case_i.asymptotic_static_slope(t)
+
+    def asymptotic_total_slope(self, t):
+        """Long-time slope of h + r, Eq. (e132) (the same as case (i), Sec. III)."""
+        return self._case_i.asymptotic_total_slope(t)
 
     # ------------------------------------------------------------------ mass
     def initial_mass(self) -> float:

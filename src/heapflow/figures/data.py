@@ -603,6 +603,12 @@ def figure_7_data(params: PaperParams = PAPER, m_max: int = 4) -> SlopesData:
     ``groups["moving"]``: the pieces (1 - v/((m+1)(v+v_u))) on t_{2m-1} < t <
     t_{2m+2}^-; ``groups["critical"]``: the critical bands (slope 1) on
     t_{2m+1}^- < t < t_{2m+2}, and the initial pile on 0 < t < t_0.
+
+    ``count`` is the number of straight parts of h at each time. Its 3 (the
+    paper's "two or even three parts") is a moving piece with a critical band on
+    either side: three parts, two distinct slopes. Three distinct slopes need
+    moving pieces m and m+1 to overlap, d < (m+1) d* (d* of ERRATA 12); for the
+    figure's d = 1.2 = 15.4 d* that first happens at t_31 = 70.9, far off the axis.
     """
     cp = exact.critical_pile(params.material, params.r0, params.d)
     th = params.theta_f

@@ -250,6 +250,11 @@ def figure_2(params: PaperParams = PAPER, grid=None):
         # The points x_m = -m L (Eq. e8) are where the front kinks, at t_{2m-1}.
         _event_labels(ax, data.ticks, {t: name for name, t, _ in data.points})
         _spacetime_legend(ax, "lower left", grid=grid is not None)
+        # The caption's parameter (Fig. 2: v/v_u = 0.3).
+        # pad: clear of the event labels along the top edge
+        ax.set_title(
+            f"Case (i), $v/v_u = {params.v / params.v_u:.2g}$", fontsize=8, pad=11
+        )
     return fig
 
 
@@ -414,6 +419,18 @@ def figure_6(params: PaperParams = PAPER, grid=None):
         )
         right.tick_params(labelsize=6.5)
         _event_labels(ax, data.ticks)
+        # The caption's parameters, in the empty corner below the first plateau
+        # (the top edge is taken by the raised labels t_{2m}^-).
+        ax.text(
+            0.03,
+            0.04,
+            f"$v/v_u = {params.v / params.v_u:.2g}$\n"
+            f"$h(x, 0) = \\theta_f (x + d)$, $d = {params.d:g}$",
+            transform=ax.transAxes,
+            fontsize=7,
+            ha="left",
+            va="bottom",
+        )
         fig.legend(
             *_spacetime_handles(grid is not None),
             loc="outside lower center",

@@ -93,9 +93,10 @@ class Row:
     """One headline number.
 
     ``grid_rtol`` is the relative tolerance that the grid solver (default options)
-    is held to, set from measurement with a margin of about 1.5 to 3 over the
-    errors of both default schemes the grid solver has had ("muscl", then
-    "characteristic"); ``report.html`` states it.
+    is held to, set from measurement with a margin of about 3 over the errors of
+    the default scheme, "characteristic" (the largest: 1.5 % for the wall slope of
+    h + r at m = 1, 1.4 % for the first motionless interval, 1.25 % for t_1 of
+    case (ii)); ``report.html`` states it.
     """
 
     case: str
@@ -118,11 +119,11 @@ def headline_rows(params: PaperParams = PAPER) -> list[Row]:
     cp = exact.critical_pile(mat, params.r0, params.d)
     lin = exact.empty_linear(mat, 1.0)
     rows = [
-        Row("i", f"t_{n}", "Eq. (e7)", float(ci.event_time(n)), 0.3)
+        Row("i", f"t_{n}", "Eq. (e7)", float(ci.event_time(n)), 0.02)
         for n in range(1, 7)
     ]
     rows += [
-        Row("i", f"x_{m}", "Eq. (e8)", -m * ci.layer_width, 0.15) for m in (1, 2, 3)
+        Row("i", f"x_{m}", "Eq. (e8)", -m * ci.layer_width, 0.02) for m in (1, 2, 3)
     ]
     rows += [
         Row(
@@ -130,7 +131,7 @@ def headline_rows(params: PaperParams = PAPER) -> list[Row]:
             f"theta_h/theta_f (m={m})",
             "Eq. (e12)",
             float(ci.static_slope(m)) / th,
-            0.05,
+            0.005,
         )
         for m in (1, 2, 3)
     ]
@@ -140,20 +141,20 @@ def headline_rows(params: PaperParams = PAPER) -> list[Row]:
             f"theta_h+r/theta_f wall (m={m})",
             "Eq. (e131)",
             float(ci.total_slope_wall(m)) / th,
-            0.15,
+            0.05,
         )
         for m in (1, 2)
     ]
     rows += [
-        Row("i", "layer period L", "Eq. (e8)", ci.layer_period, 0.02),
-        Row("i", "layer thickness", "Eq. (e11)", ci.layer_thickness, 0.02),
-        Row("i", "v_d on (t_1, t_3)", "Eq. (e5005)", v * vu / (v + 2 * vu), 0.1),
-        Row("i'", "v0*", "Eq. (i5)", lin.critical_rate, 0.05),
-        Row("i'", "v_d at v0 = v0*", "Eq. (i5)", 0.5 * v, 0.02),
+        Row("i", "layer period L", "Eq. (e8)", ci.layer_period, 0.01),
+        Row("i", "layer thickness", "Eq. (e11)", ci.layer_thickness, 0.01),
+        Row("i", "v_d on (t_1, t_3)", "Eq. (e5005)", v * vu / (v + 2 * vu), 0.01),
+        Row("i'", "v0*", "Eq. (i5)", lin.critical_rate, 0.025),
+        Row("i'", "v_d at v0 = v0*", "Eq. (i5)", 0.5 * v, 0.01),
     ]
     tau = cp.motionless_interval
     rows += [
-        Row("ii", f"motionless interval t_{k} - t_{k}^-", "Eq. (e13004)", tau, 0.08)
+        Row("ii", f"motionless interval t_{k} - t_{k}^-", "Eq. (e13004)", tau, 0.05)
         for k in (1, 3)
     ]
     rows += [
@@ -162,7 +163,7 @@ def headline_rows(params: PaperParams = PAPER) -> list[Row]:
             pn.case_ii_name(lab),
             "Eq. (e13002)" if lab[1] in "-13" else "Eq. (e13001)",
             cp.event_time(lab),
-            0.05,
+            0.04,
         )
         for lab in pn.CASE_II_LABELS
         if lab not in ("t4-", "t5-")

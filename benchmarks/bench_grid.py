@@ -84,7 +84,8 @@ NU_U = 1 / 0.3  # the paper's v_u / v: h climbs 3.3 cells per characteristic ste
 
 
 def throughput(n: int, steps: int, order: int, backend, rng) -> float:
-    """Cell updates per second of ``advance`` (one step = one update of each cell).
+    """Cell updates per second of ``advance_gated`` (one step = one update of each
+    cell).
 
     ``order`` 0 is the characteristic scheme (``char_advance``, with the paper's
     v_u / v and the driver's number of h sub-steps): a cell update is one cell
@@ -99,9 +100,12 @@ def throughput(n: int, steps: int, order: int, backend, rng) -> float:
         def run(rr, hh, ri):
             backend.char_advance(rr, hh, ri, NU_U, 0.005, k, *work[:3])
     else:
+        # The kernel the solver runs: erosion gated by the arrival fractions (all
+        # cells reached here, so the numbers are those of a pile fully under way).
+        w = np.ones(n)
 
         def run(rr, hh, ri):
-            backend.advance(rr, hh, ri, 0.3, 0.45, 0.005, order, *work)
+            backend.advance_gated(rr, hh, w, ri, 0.3, 0.45, 0.005, order, *work)
 
     run(r.copy(), h.copy(), r_in[:1])
     dt = _best(lambda: run(r, h, r_in), 3)
@@ -128,9 +132,10 @@ def kernel_table(quick: bool) -> str:
             npy = throughput(n, steps_np, order, R, rng)
             # Per cell update: an upwind stage reads r, h and writes the other pair
             # (32 B, ping-pong); muscl runs two stages (64 B) and the average (48 B);
-            # the characteristic step reads r, h and writes them back in place
-            # (32 B): its k h sub-steps run in block buffers that stay in L1.
-            bytes_per = {0: 32.0, 1: 32.0, 2: 112.0}[order]
+            # both also read and write the arrival fraction w in its own pass
+            # (16 B, update_arrival). The characteristic step reads r, h and writes
+            # them back in place (32 B): its k h sub-steps run in L1 block buffers.
+            bytes_per = {0: 32.0, 1: 48.0, 2: 128.0}[order]
             bound = bw / bytes_per
             rows.append(
                 f"| {n:.0e} | {name} | {nb:.2e} | {npy:.2e} | {nb / npy:.0f} | "
@@ -141,8 +146,9 @@ def kernel_table(quick: bool) -> str:
         f"{bw_small / 1e9:.1f} GB/s at 1e4 elements (cache), "
         f"{bw_big / 1e9:.1f} GB/s at {big:.0e} (memory). Bytes per cell update: "
         f"characteristic 32 (r, h read and written in place, k = {k} sub-steps in "
-        f"L1), upwind 32, muscl 112. For reference, two arrays updated in place "
-        f"(the characteristic's access pattern, 32 B): {bw_ip / 1e9:.1f} GB/s at "
+        f"L1), upwind 48, muscl 128 (both with the arrival fraction). For "
+        f"reference, two arrays updated in place (the characteristic's access "
+        f"pattern, 32 B): {bw_ip / 1e9:.1f} GB/s at "
         f"{big:.0e}, i.e. {bw_ip / 32.0:.2e} cell updates/s.\n\n"
     )
     return head + "\n".join(rows)
@@ -291,15 +297,15 @@ def main(argv=None) -> int:
     )
     args = ap.parse_args(argv)
     print(f"Machine: {machine()}\n")
-    if args.only == "work-precision":
-        print(work_precision(args.quick))
-        return 0
-    print("### Kernel throughput\n")
-    print(kernel_table(args.quick), "\n")
-    print("### Work-precision\n")
-    print(work_precision(args.quick), "\n")
-    print("### Cold start\n")
-    print(cold_start())
+    parts = {
+        "throughput": ("Kernel throughput", lambda: kernel_table(args.quick)),
+        "work-precision": ("Work-precision", lambda: work_precision(args.quick)),
+        "cold-start": ("Cold start", cold_start),
+    }
+    for key, (title, make) in parts.items():
+        if args.only in (None, key):
+            print(f"### {title}\n")
+            print(make(), "\n")
     return 0
 
 

@@ -102,6 +102,19 @@ def gate_erosion(ex, w):
     return np.minimum(ex, ex * w)
 
 
+@njit(cache=True, inline="always")
+def _arrive(w, i, r_i, carry, nu):
+    """One cell of :func:`update_arrival`'s sweep: reset w[i] if the cell holds no
+    rolling grains, then fill it from ``carry``; returns the carry passed on."""
+    wi = w[i] if r_i > 0.0 else 0.0
+    if wi >= 1.0:
+        w[i] = wi
+        return nu
+    filled = wi + carry
+    w[i] = min(1.0, filled)
+    return max(0.0, filled - 1.0)
+
+
 @njit(cache=True)
 def update_arrival(w, r, r_in, nu):
     """Move the arrival fractions ``w`` (in place) on by one step, v dt = nu dx.
@@ -114,18 +127,10 @@ def update_arrival(w, r, r_in, nu):
     reaches it anew).
     """
     n = w.shape[0]
-    for i in range(n):
-        if r[i] <= 0.0:
-            w[i] = 0.0
     carry = nu if r_in > 0.0 else 0.0
+    # One sweep: a cell's reset only matters to its own fill, which comes next.
     for j in range(n):
-        i = n - 1 - j
-        if w[i] >= 1.0:
-            carry = nu
-        else:
-            filled = w[i] + carry
-            w[i] = min(1.0, filled)
-            carry = max(0.0, filled - 1.0)
+        carry = _arrive(w, n - 1 - j, r[n - 1 - j], carry, nu)
 
 
 @njit(cache=True)

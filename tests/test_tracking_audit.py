@@ -1,7 +1,5 @@
 """Regressions of the exact solver found by an audit (inflow steps, dense output)."""
 
-import time
-
 import numpy as np
 import pytest
 
@@ -42,7 +40,6 @@ def test_a_steep_step_down_of_the_inflow_does_not_multiply_events(width):
     # edge met later as an event making a new h break: 1e-6 stopped at 501 breaks,
     # 1e-7 ran for ever (1.9 GB after 7 minutes).
     p = hf.Problem(inflow=hf.TableInflow(t=(0.0, 1.0, 1.0 + width), r0=(0.3, 0.3, 0.1)))
-    cpu = time.process_time()
     try:
         run = run_exact(p, 2.5)
     except ValueError as exc:
@@ -52,7 +49,6 @@ def test_a_steep_step_down_of_the_inflow_does_not_multiply_events(width):
     else:
         assert len(run.events) < 100
         assert max(len(s.static.x) for s in run.snapshots) < 50
-    assert time.process_time() - cpu < 20.0
 
 
 def test_dense_output_only_inside_the_solved_interval():

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 
 import heapflow as hf
@@ -134,3 +135,21 @@ def test_inputs_that_overflow_are_a_value_error():
     linear = hf.Problem(model=hf.Model(velocity="linear", g=5.0))
     with pytest.raises(ValueError, match=r"overflows double precision"):
         hf.solve(linear, 1.0, inflow=lambda t: 1e300)
+
+
+def test_a_callable_unseen_by_the_probes_is_not_refused_as_too_coarse():
+    """Pulses of 0.1 on 10-40 % of each of 256 intervals are exactly 0 at all 257
+    probe times: the mass-balance reach read 0 and every dx was "too coarse". The
+    grid now starts small and grows; the grains are all there."""
+    t_end = 2.0
+
+    def r0(t):
+        phase = np.mod(256.0 * np.asarray(t, dtype=float) / t_end, 1.0)
+        return np.where((phase > 0.1) & (phase < 0.4), 0.1, 0.0)
+
+    sol = hf.solve(hf.Problem(), t_end, inflow=r0, dx=0.005, t_eval=[t_end])
+    assert sol.stats["grown"] > 0
+    poured = float(sol.diagnostics["poured"][-1])
+    # 3-point Gauss per step sees the pulses only roughly; their mean is 0.03.
+    assert poured == pytest.approx(0.03 * t_end, rel=0.2)
+    assert abs(float(sol.diagnostics["mass_defect"][-1])) < 1e-12 * poured

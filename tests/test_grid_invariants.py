@@ -63,11 +63,11 @@ def _check(sol, t_end):
     assert np.all(np.diff(sol.front) <= dx)
 
 
-@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=36, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(
     pile=piles(),
     inflow=inflows(),
-    scheme=st.sampled_from(["upwind", "muscl"]),
+    scheme=st.sampled_from(["characteristic", "upwind", "muscl"]),
     vu=st.sampled_from([0.5, 1.0, 1.0 / 0.3]),
 )
 def test_conservation_positivity(pile, inflow, scheme, vu):
@@ -76,8 +76,15 @@ def test_conservation_positivity(pile, inflow, scheme, vu):
     )
     t_end = 0.6
     dx = 0.02
-    dt = {"upwind": 0.9, "muscl": 0.5}[scheme] * dx / max(1.0, vu)
-    n_out = int(t_end / dt) + 3  # at least one output per step
+    # At least one output per step, so every step's state is checked. The default
+    # steps dt = dx / v and gives an output inside a step as a partial step on a
+    # copy: its outputs are the step boundaries themselves, so that two successive
+    # outputs are two successive states of the march (as the h-frozen check needs).
+    if scheme == "characteristic":
+        n_out = round(t_end / dx) + 1
+    else:
+        dt = {"upwind": 0.9, "muscl": 0.5}[scheme] * dx / max(1.0, vu)
+        n_out = int(t_end / dt) + 3
     sol = hf.solve(
         p, t_end, t_eval=np.linspace(0, t_end, n_out), dx=dx, scheme=scheme, n_record=3
     )
@@ -118,6 +125,32 @@ def test_domain_grows_ahead_of_the_pile():
     sol = hf.solve(p, 5.0, dx=0.01)
     _check(sol, 5.0)
     assert sol.x[0] < sol.front[-1] - 5 * (sol.x[1] - sol.x[0])
+
+
+@pytest.mark.parametrize("scheme", ["characteristic", "upwind", "muscl"])
+def test_the_grid_grows_when_its_mass_balance_guess_is_short(scheme):
+    """A callable that is 0.02 at every one of the 257 times the solver probes it
+    with (0.02 + 0.1 sin^2 of 256 pi t / t_end) pours 0.07 on average: the first
+    domain, sized for 0.02, is too short, and the grid must grow as the pile
+    spreads. The answer is the one of the same inflow given as a fine table
+    (sized right from the start), and no grain is lost."""
+    t_end = 2.0
+
+    def r0(t):
+        return 0.02 + 0.1 * np.sin(256.0 * np.pi * np.asarray(t) / t_end) ** 2
+
+    p = hf.Problem()
+    sol = hf.solve(p, t_end, inflow=r0, dx=0.005, scheme=scheme, t_eval=[t_end])
+    _check(sol, t_end)
+    assert sol.stats["grown"] > 0, sol.stats
+    tq = np.linspace(0.0, t_end, 40001)
+    table = hf.Problem(inflow=hf.TableInflow(t=tuple(tq), r0=tuple(r0(tq))))
+    ref = hf.solve(table, t_end, dx=0.005, scheme=scheme, t_eval=[t_end])
+    assert ref.stats["grown"] == 0
+    assert sol.front[-1] == pytest.approx(ref.front[-1], abs=2 * 0.005)
+    n = min(sol.x.size, ref.x.size)
+    diff = float(np.abs(sol.h[-1, -n:] - ref.h[-1, -n:]).sum() * 0.005)
+    assert diff < 0.02 * float(np.sum(ref.h[-1]) * 0.005), diff
 
 
 @pytest.mark.parametrize(

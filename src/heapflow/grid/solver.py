@@ -400,7 +400,9 @@ def solve_grid(
     Raises
     ------
     ValueError
-        For any option outside its range; nothing is computed in that case.
+        For any option outside its range (nothing is computed then), and for a
+        callable inflow that returns a bad value during the run (the run stops;
+        nothing is returned).
 
     References
     ----------
@@ -478,7 +480,10 @@ def solve_grid(
     check_grid_size(
         dx=dx,
         default_dx=default_dx,
-        length=length,
+        # A callable that was 0 at all 257 probe times tells nothing of the reach
+        # (the grid grows as the pile spreads): only the initial pile then decides
+        # whether dx is too coarse.
+        length=extent0 if inflow is not None and poured_guess <= 0.0 else length,
         n_cells=n_cells,
         t_end=t_end,
         dt=dt_max,

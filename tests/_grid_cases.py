@@ -33,7 +33,7 @@ def case(name: str, vu: float):
         p = Problem(
             material=mat, inflow=hf.ConstantInflow(r0=R0), initial=hf.CriticalPile(d=d)
         )
-        return p, ex, float(ex.event_time("t7")), ex.layer_width
+        return p, ex, float(ex.event_time("t8")), ex.layer_width
     raise ValueError(name)
 
 

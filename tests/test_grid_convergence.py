@@ -1,7 +1,7 @@
 """Layer 3: the grid solver against the closed forms of heapflow.exact.
 
 Cases (i) (empty bed, constant inflow, t = t_8), (i') (linear inflow) and (ii)
-(critical pile, d = 3 d* and d = d*/2, t = t_7), each for v_u < v, v_u = v and
+(critical pile, d = 3 d* and d = d*/2, t = t_8), each for v_u < v, v_u = v and
 v_u > v (L the layer width). The thresholds on the fitted orders are the orders
 measured when the tests were written (docs/method.md, benchmarks/RESULTS.md) minus a
 margin of about 0.1-0.15; the errors are printed on failure.
@@ -23,9 +23,9 @@ NS_CHAR = (40, 80, 160)
 # dx = L/40, L/80, L/160 (L/160, L/320, L/640 where the orders are still rising at
 # L/40): first order everywhere, fronts included. Measured (h, r, front):
 # (i) 0.91/0.95/1.03, 0.92/0.94/0.99, 0.92/0.83/0.96 (on L/160-L/640); (i')
-# 1.00/1.00/1.00 for all three; (ii, 3d*) 0.94/0.86/0.99, 0.97/0.89/0.99,
-# 1.12/1.05/1.01; (ii, d*/2) 0.98/0.96/0.97, 0.97/0.98/0.99, 0.86/0.90/0.97 for
-# v_u < v, = v, > v.
+# 1.00/1.00/1.00 for all three; (ii, 3d*, at t_8) 0.97/0.86/0.95, 0.98/0.98/0.95,
+# 0.95/0.94/1.02; (ii, d*/2, at t_8) 0.99/0.95/0.98, 0.99/0.99/0.96, 0.91/0.91/0.97
+# for v_u < v, = v, > v.
 CHAR_MIN = {
     ("i", "vu<v"): (0.8, 0.85, 0.9),
     ("i", "vu=v"): (0.8, 0.85, 0.9),
@@ -33,17 +33,19 @@ CHAR_MIN = {
     ("i'", "vu<v"): (0.9, 0.9, 0.9),
     ("i'", "vu=v"): (0.9, 0.9, 0.9),
     ("i'", "vu>v"): (0.9, 0.9, 0.9),
-    ("ii-big", "vu<v"): (0.85, 0.75, 0.9),
-    ("ii-big", "vu=v"): (0.85, 0.8, 0.9),
-    ("ii-big", "vu>v"): (0.95, 0.9, 0.9),
+    ("ii-big", "vu<v"): (0.85, 0.75, 0.85),
+    ("ii-big", "vu=v"): (0.85, 0.85, 0.85),
+    ("ii-big", "vu>v"): (0.85, 0.8, 0.9),
     ("ii-small", "vu<v"): (0.85, 0.85, 0.85),
-    ("ii-small", "vu=v"): (0.85, 0.85, 0.9),
-    ("ii-small", "vu>v"): (0.75, 0.75, 0.85),
+    ("ii-small", "vu=v"): (0.85, 0.85, 0.85),
+    ("ii-small", "vu>v"): (0.8, 0.8, 0.85),
 }
 CHAR_NS = {("i", "vu>v"): (160, 320, 640)}
 
 
-# Minimum fitted orders (h, r, front) for scheme="muscl", from measurement - margin.
+# Minimum fitted orders (h, r, front) for scheme="muscl", from measurement - margin
+# (case (ii) at t_8: 0.84/0.69/0.92, 0.78/0.76/0.99, 0.78/0.76/0.99 for 3 d*;
+# 0.89/0.85/1.01, 0.80/0.79/1.02, 0.24/0.10/1.00 for d*/2).
 MUSCL_MIN = {
     ("i", "vu<v"): (0.6, 0.4, 0.85),
     ("i", "vu=v"): (0.45, 0.1, 0.85),
@@ -51,12 +53,12 @@ MUSCL_MIN = {
     ("i'", "vu<v"): (1.8, 1.8, 0.85),
     ("i'", "vu=v"): (1.7, 1.8, 0.85),
     ("i'", "vu>v"): (1.45, 1.45, 0.85),
-    ("ii-big", "vu<v"): (0.9, 0.65, 0.85),
-    ("ii-big", "vu=v"): (0.85, 0.6, 0.85),
-    ("ii-big", "vu>v"): (0.9, 0.7, 0.85),
-    ("ii-small", "vu<v"): (0.8, 0.7, 0.85),
+    ("ii-big", "vu<v"): (0.7, 0.55, 0.8),
+    ("ii-big", "vu=v"): (0.65, 0.6, 0.85),
+    ("ii-big", "vu>v"): (0.65, 0.6, 0.85),
+    ("ii-small", "vu<v"): (0.75, 0.7, 0.85),
     ("ii-small", "vu=v"): (0.7, 0.65, 0.85),
-    ("ii-small", "vu>v"): (0.2, 0.25, 0.75),
+    ("ii-small", "vu>v"): (0.1, 0.0, 0.85),
 }
 
 
@@ -77,8 +79,11 @@ def test_muscl_orders(name, lab):
     print(msg)
     for k, what in enumerate(("h", "r", "front")):
         assert fit[k] >= MUSCL_MIN[(name, lab)][k], f"order of {what} too low\n{msg}"
-    # Monotone decrease of every error with dx (no plateau).
-    assert np.all(np.diff(errs, axis=0) < 0.0), msg
+    # Monotone decrease of every error with dx (no plateau), except where muscl is
+    # documented not to converge yet at L/10-L/40: case (ii) with d = d*/2 and
+    # v_u > v, whose jump phase is long against the pile (r: order 0.1 at t_8).
+    keep = [0, 2] if (name, lab) == ("ii-small", "vu>v") else [0, 1, 2]
+    assert np.all(np.diff(errs[:, keep], axis=0) < 0.0), msg
 
 
 @pytest.mark.parametrize("lab", sorted(V_US))

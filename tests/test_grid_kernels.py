@@ -103,6 +103,24 @@ def test_arrival_front_moves_at_nu_cells_per_step(nu):
         assert w[-1] == 0.0 and np.all(w[:-1] == 1.0)
 
 
+@pytest.mark.parametrize("nu", [0.05, 0.37, 0.9, 1.0])
+def test_update_arrival_matches_twin_on_random_fields(nu):
+    # Random fractions, dry gaps and inflow on/off: the kernel and its twin agree
+    # bit for bit over many steps (the carry scan is the same arithmetic).
+    n = 200
+    for trial in range(20):
+        r = RNG.uniform(0.0, 0.1, n) * (RNG.uniform(size=n) > 0.2)
+        wk = RNG.uniform(0.0, 1.2, n).clip(0.0, 1.0)
+        wr = wk.copy()
+        for step in range(15):
+            r_in = 0.1 if (trial + step) % 3 else 0.0
+            K.update_arrival(wk, r, r_in, nu)
+            R.update_arrival(wr, r, r_in, nu)
+            np.testing.assert_array_equal(wk, wr)
+            assert np.all((wk >= 0.0) & (wk <= 1.0))
+            assert np.all(wk[r <= 0.0] <= nu + 1e-15)  # a dry cell starts afresh
+
+
 @pytest.mark.parametrize("order", [1, 2])
 def test_advance_gated_matches_twin(order):
     n = 300

@@ -86,3 +86,54 @@ def test_kinks_near_the_ends_of_a_clean_signal():
     y = np.minimum(-t, -2.0 * t + 0.0123) + np.maximum(0.0, t - 0.991)
     found = [tk for tk, _ in D.kinks(t, y)]
     np.testing.assert_allclose(found, [0.0123, 0.991], atol=1e-12)
+
+
+@pytest.mark.parametrize("spacing", ["geometric", "random"])
+def test_kinks_of_an_exact_solution_on_uneven_t_eval(spacing):
+    """Uneven output times: a straight line has non-zero second differences there,
+    so the old noise test (on y's second differences) took the exact front for a
+    noisy one and found 2 of the 13 front corners (and 2 of 12 wall corners)."""
+    mat = hf.Material(v_u=3.3)
+    ex = exact.empty_constant(mat, 0.1)
+    t_end = 28.0
+    if spacing == "geometric":
+        te = np.concatenate(([0.0], np.geomspace(1e-3, t_end, 500)))
+    else:
+        rng = np.random.default_rng(0)
+        te = np.sort(np.concatenate(([0.0, t_end], rng.uniform(0, t_end, 798))))
+    sol = hf.solve(hf.Problem(material=mat), t_end, method="exact", t_eval=te)
+    times = {e.label: float(e.t) for e in ex.events(t_end)}
+    odd = [times[f"t{k}"] for k in range(1, 80, 2) if f"t{k}" in times]
+    even = [times[f"t{k}"] for k in range(2, 80, 2) if f"t{k}" in times]
+    np.testing.assert_allclose([tk for tk, _ in D.front_kinks(sol)], odd, atol=1e-9)
+    np.testing.assert_allclose([tk for tk, _ in D.wall_kinks(sol)], even, atol=1e-9)
+    assert D.layer_period(sol) == pytest.approx(ex.layer_width, rel=1e-9)
+
+
+def test_kinks_of_a_piecewise_linear_signal_on_uneven_times():
+    t = np.sort(np.random.default_rng(1).uniform(0.0, 10.0, 400))
+    y = np.minimum(-t, -0.25 * t - 3.0) + 0.5 * np.maximum(0.0, t - 7.3)
+    found = [tk for tk, _ in D.kinks(t, y)]
+    np.testing.assert_allclose(found, [4.0, 7.3], atol=1e-9)
+
+
+@pytest.mark.parametrize(
+    ("problem", "t_end", "dx"),
+    [
+        # The wall height grows straight to about 1e-10 and wobbles by ~1e-6:
+        # the old test called it clean and reported 231 / 391 / 315 wall corners.
+        (hf.Problem(material=hf.Material(v_u=0.5), inflow=hf.LinearInflow(v0=0.05)),
+         10.0, None),
+        (hf.Problem(material=hf.Material(v_u=0.5), model=hf.Model(far_wall=1.0)),
+         10.0, 0.02),
+        (hf.Problem(material=hf.Material(v_u=0.5),
+                    model=hf.Model(geometry="axisymmetric", feed_radius=0.5)),
+         5.0, None),
+    ],
+)  # fmt: skip
+def test_nearly_straight_grid_wall_is_not_taken_for_clean(problem, t_end, dx):
+    sol = hf.solve(problem, t_end, dx=dx)
+    rec_t, rec_wall = sol.stats["record_t"], sol.stats["record_wall"]
+    assert len(D.kinks(rec_t, rec_wall)) <= 3
+    walls = [e for e in sol.events if e.kind.name == "WALL_KINK"]
+    assert len(walls) <= 3

@@ -101,20 +101,64 @@ def _line(t: np.ndarray, y: np.ndarray) -> tuple[float, float]:
     return slope, float(y.mean() - slope * tm)
 
 
-#: Second differences below this fraction of the signal's range are round-off: the
-#: signal is treated as exactly piecewise linear (an exact solution's trajectory).
+#: Slope changes below this fraction of the signal's range (times the sample
+#: spacing) are round-off: there the signal is exactly linear.
 _CLEAN = 1e-9
+#: A corner of an exact signal changes the slope by at least this fraction.
+_WEAK = 1e-4
 
 
-def _noise(y: np.ndarray) -> float:
-    """Robust size of the noise on a sampled signal [units of y]: the upper
-    quartile of the absolute second differences. A corner moves two of them, so up
-    to one corner every 8 samples leaves it at round-off on an exact signal, while a
-    grid signal that is noisy on a quarter of its samples (a front that stands
-    still for long spells and moves cell by cell in between) counts as noisy."""
-    if y.size < 3:
-        return 0.0
-    return float(np.quantile(np.abs(np.diff(y, 2)), 0.75))
+def _is_clean(t: np.ndarray, y: np.ndarray) -> bool:
+    """Whether y(t) is exactly piecewise linear (an exact solution's front or wall
+    height), sampled at any, possibly uneven, times.
+
+    Works on the divided differences: e_k = |s_{k+1} - s_k| min(dt_k, dt_{k+1}),
+    with s_k the slope on [t_k, t_{k+1}], is the second difference on an even
+    spacing and is at round-off (relative to the range of y) wherever the signal is
+    straight on both sides of t_{k+1}. A corner makes one or two consecutive e_k
+    "rough", each group changing the slope by far more than round-off. Clean means:
+    (a) at most a quarter of the pairs where the signal moves are rough (so up
+    to one corner every eight samples: a grid staircase can be as regular), (b)
+    the rough pairs come in short groups (not a curve, where every pair is rough),
+    and (c) almost none lies between round-off
+    and a real corner (a grid signal that is straight to 1e-10 but wobbles by
+    1e-7 is noisy, not clean). Motionless spells (y constant) are left out.
+    """
+    n = t.size
+    if n < 3:
+        return False
+    span = float(np.ptp(y))
+    if span == 0.0:
+        return True
+    dt = np.diff(t)
+    dy = np.diff(y)
+    if np.any(dt <= 0.0):
+        return False
+    s = dy / dt
+    ds = np.abs(np.diff(s))
+    e = ds * np.minimum(dt[:-1], dt[1:])
+    tiny = _CLEAN * span
+    rough = e > tiny
+    moving = (np.abs(dy[:-1]) > tiny) | (np.abs(dy[1:]) > tiny)
+    if not moving.any():
+        return True
+    if np.mean(rough[moving]) > 0.25:
+        return False
+    floor = 1e-12 * span + 64.0 * np.finfo(float).eps * float(np.max(np.abs(y)))
+    near = np.zeros_like(rough)
+    near[1:] |= rough[:-1]
+    near[:-1] |= rough[1:]
+    grey = int(np.sum((e > floor) & ~rough & ~near))
+    rel = ds / np.maximum(np.maximum(np.abs(s[:-1]), np.abs(s[1:])), 1e-300)
+    idx = np.flatnonzero(rough)
+    if idx.size == 0:
+        return grey == 0
+    groups = np.split(idx, np.flatnonzero(np.diff(idx) > 1) + 1)
+    lengths = np.array([g.size for g in groups])
+    weak = sum(1 for g in groups if rel[g].max() < _WEAK)
+    if lengths[lengths <= 6].sum() < 0.75 * lengths.sum():
+        return False
+    return weak + grey <= 0.05 * len(groups)
 
 
 def kinks(
@@ -133,14 +177,19 @@ def kinks(
     by intersecting lines fitted further out on both sides, so the smoothing of the
     signal right at the corner does not bias it.
 
-    The defaults follow the signal. An exactly piecewise-linear one (second
-    differences at round-off, as an exact solution's front or wall height) gets a
+    The defaults follow the signal. An exactly piecewise-linear one (slope changes
+    at round-off on at least three quarters of the samples where it moves, the rest
+    in short groups of clear corners, at any spacing of the samples: an exact
+    solution's front or wall height; see ``_is_clean``) gets a
     3-sample window, shortened at the ends so that a corner near the first or last
     sample is found where it is, and rel_tol = 1e-6: every corner, however weak
     (case (i)'s m-th front corner changes the speed by only about 1/m). A noisy one
     (a grid front advancing cell by cell) gets a window of max(4, n // 50) samples,
     no corner within a window of either end, and rel_tol = 0.3, which finds the
-    strong corners only.
+    strong corners only; its window counts samples, not time (with an uneven
+    ``t_eval`` on a grid run, give ``window``). An exact solution sampled with more
+    than about one corner per 8 samples is analysed as noisy: sample it densely.
+    A corner in the last sample interval is reported at a sample time.
 
     Parameters
     ----------
@@ -159,7 +208,7 @@ def kinks(
     y = np.asarray(y, dtype=float)
     n = t.size
     span = float(np.ptp(y)) if n else 0.0
-    clean = n >= 3 and _noise(y) <= _CLEAN * max(span, 1e-300)
+    clean = _is_clean(t, y)
     if window is None:
         w = 3 if clean else max(4, n // 50)
     else:

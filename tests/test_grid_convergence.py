@@ -189,3 +189,32 @@ def test_case_i_t1_converges(lab):
     msg = f"{lab}: |t1_grid - t1| = {err} (t = {t})"
     print(msg)
     assert err[-1] < err[0] and err[-1] < 0.02 * t, msg
+
+
+@pytest.mark.parametrize("lab", sorted(V_US))
+def test_case_i_later_event_times_converge(lab):
+    """Case (i): the wall-height kinks t2, t4, t6 (breaks reaching the wall) and the
+    front kinks t3, t5, t7 (breaks overtaking the front), Eq. (e7), found with
+    diagnostics.wall_kinks / front_kinks at the low threshold their speed changes
+    of about 1/m need (rel_tol 0.05) on 2001 output times, converge at about first
+    order. (The solver's own events use rel_tol 0.3 and find the strong ones only.)
+    Measured mean errors / t over dx = L/40, L/80, L/160: wall 2.1e-3, 1.3e-3,
+    6.7e-4 (v_u < v), 5.7e-3, 3.1e-3, 1.6e-3 (v_u = v), 2.1e-2, 1.3e-2, 7.0e-3
+    (v_u > v); front 4.5e-3 ... 1.3e-3, 7.3e-3 ... 1.7e-3, 2.0e-2 ... 5.2e-3."""
+    from heapflow import diagnostics as D
+
+    p, ex, t, length = case("i", V_US[lab])
+    times = {e.label: float(e.t) for e in ex.events(t)}
+    want_w = np.array([times[f"t{k}"] for k in (2, 4, 6)])
+    want_f = np.array([times[f"t{k}"] for k in (3, 5, 7)])
+    wall, front = [], []
+    for n in (40, 80, 160):
+        sol = solve(p, t, t_eval=np.linspace(0.0, t, 2001), dx=length / n)
+        wk = [tk for tk, _ in D.wall_kinks(sol, rel_tol=0.05)]
+        fk = [tk for tk, _ in D.front_kinks(sol, rel_tol=0.05, window=2001 // 15)]
+        wall.append(float(np.mean(_match(wk, want_w))) / t)
+        front.append(float(np.mean(_match(fk, want_f))) / t)
+    msg = f"{lab}: mean |t_event - exact| / t, wall {wall}, front {front}"
+    print(msg)
+    assert wall[-1] < 0.6 * wall[0] and front[-1] < 0.6 * front[0], msg
+    assert wall[-1] < 0.01 and front[-1] < 0.01, msg

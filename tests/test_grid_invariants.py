@@ -172,3 +172,45 @@ def test_the_grid_holds_the_whole_initial_pile_for_a_short_run(initial, foot, t_
     assert sol.diagnostics["total"][0] == pytest.approx(p.initial_mass(), rel=1e-12)
     ex = hf.solve(p, t_end, method="exact", t_eval=[t_end])
     assert sol.front[-1] == pytest.approx(ex.front[-1], abs=0.01)
+
+
+@pytest.mark.parametrize("scheme", ["characteristic", "upwind", "muscl"])
+def test_pitfall_2_no_erosion_at_the_convex_foot_of_a_critical_pile(scheme):
+    """A MUSCL reconstruction of h overshoots the slope at the convex corner where a
+    critical pile meets the bed, and erodes it. Here nothing may go below the
+    initial pile: grains only deposit on a pile at exactly theta_f."""
+    p = hf.Problem(initial=hf.CriticalPile(d=1.0))
+    t_end = 3.0
+    sol = hf.solve(p, t_end, t_eval=np.linspace(0.0, t_end, 61), dx=0.01, scheme=scheme)
+    h0 = np.clip(THETA * (sol.x + 1.0), 0.0, None)  # cell centres of h(x, 0)
+    dx = sol.x[1] - sol.x[0]
+    inside = sol.x > -1.0 + dx  # the foot cell itself holds a cell average
+    assert np.min(sol.h[:, inside] - h0[inside]) >= -1e-12
+
+
+def test_pitfall_3_no_staircase_in_r():
+    """An exact h shift of v_u dt / dx = 3.3 cells per step against r's one cell
+    leaves a staircase in h and noise in r. Measured by the roughness of r, the sum
+    of |second differences| of the cell averages over the same sum for the exact
+    solution's cell averages (whose second differences live at its kinks only):
+    4.2 for the default at L/40 (2.8 at L/80); 43 with one 3.3-cell shift per step
+    and 18 with two 1.67-cell ones (measured by replacing char_substeps)."""
+    from heapflow import exact
+
+    mat = hf.Material(v=1.0, v_u=1.0 / 0.3, theta_f=THETA)
+    ex = exact.empty_constant(mat, 0.1)
+    t = float(ex.event_time(8))
+    dx = ex.layer_width / 40
+    sol = hf.solve(
+        hf.Problem(material=mat, inflow=hf.ConstantInflow(r0=0.1)),
+        t,
+        t_eval=[t],
+        dx=dx,
+    )
+    edges = np.concatenate((sol.x - 0.5 * dx, [0.0]))
+    xs = np.linspace(edges[0], 0.0, 400 * sol.x.size + 1)
+    rx = ex.r(xs, t)
+    cum = np.concatenate(([0.0], np.cumsum(0.5 * (rx[1:] + rx[:-1]) * np.diff(xs))))
+    r_exact = np.diff(np.interp(edges, xs, cum)) / dx
+    rough = np.abs(np.diff(sol.r[-1], 2)).sum() / np.abs(np.diff(r_exact, 2)).sum()
+    assert rough < 8.0, rough

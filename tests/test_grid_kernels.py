@@ -29,33 +29,20 @@ def _random_state(n: int, rng=RNG):
     return r, h
 
 
-@pytest.mark.parametrize("stage", ["upwind_stage", "muscl_stage"])
+@pytest.mark.parametrize("stage", ["upwind_stage_gated", "muscl_stage_gated"])
 @pytest.mark.parametrize("n", [1, 2, 3, 7, 200])
-def test_stage_matches_twin(stage, n):
+def test_stage_matches_twin_everywhere_reached(stage, n):
+    # Every cell reached (w = 1: no erosion is gated), down to grids of one cell.
     for trial in range(5):
         r, h = _random_state(n)
         args = (RNG.uniform(0, 0.3), RNG.uniform(0, 0.5), RNG.uniform(0, 0.5), 0.01)
         out_k = (np.empty(n), np.empty(n))
         out_r = (np.empty(n), np.empty(n))
-        getattr(K, stage)(r, h, *args, *out_k)
-        getattr(R, stage)(r, h, *args, *out_r)
+        getattr(K, stage)(r, h, np.ones(n), *args, *out_k)
+        getattr(R, stage)(r, h, np.ones(n), *args, *out_r)
         for a, b in zip(out_k, out_r, strict=True):
             np.testing.assert_allclose(a, b, rtol=1e-13, atol=1e-15, err_msg=f"{trial}")
             assert np.all(a >= 0.0)
-
-
-@pytest.mark.parametrize("order", [1, 2])
-def test_advance_matches_twin(order):
-    n = 300
-    r, h = _random_state(n)
-    r_in = RNG.uniform(0.0, 0.2, 25)
-    state_k = (r.copy(), h.copy())
-    state_r = (r.copy(), h.copy())
-    work = [np.empty(n) for _ in range(4)]
-    K.advance(*state_k, r_in, 0.4, 0.45, 0.02, order, *work)
-    R.advance(*state_r, r_in, 0.4, 0.45, 0.02, order, *[np.empty(n) for _ in range(4)])
-    for a, b in zip(state_k, state_r, strict=True):
-        np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-14)
 
 
 @pytest.mark.parametrize("stage", ["upwind_stage_gated", "muscl_stage_gated"])
@@ -216,7 +203,6 @@ def test_twins_without_jit():
         "-q",
         "-p",
         "no:cacheprovider",
-        f"{here}::test_advance_matches_twin",
         f"{here}::test_advance_gated_matches_twin",
         f"{here}::test_char_advance_matches_twin",
         f"{here}::test_settle_is_shared_and_exact",

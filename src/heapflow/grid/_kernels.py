@@ -28,16 +28,13 @@ import numpy as np
 from numba import njit
 
 __all__ = [
-    "advance",
     "advance_gated",
     "char_advance",
     "char_step",
     "gate_erosion",
-    "muscl_stage",
     "muscl_stage_gated",
     "settle",
     "update_arrival",
-    "upwind_stage",
     "upwind_stage_gated",
 ]
 
@@ -134,14 +131,6 @@ def update_arrival(w, r, r_in, nu):
 
 
 @njit(cache=True)
-def upwind_stage(r, h, r_in, nu, nu_u, theta_dx, r_out, h_out):
-    """:func:`upwind_stage_gated` with every cell reached (w = 1): no gate."""
-    upwind_stage_gated(
-        r, h, np.ones(r.shape[0]), r_in, nu, nu_u, theta_dx, r_out, h_out
-    )
-
-
-@njit(cache=True)
 def upwind_stage_gated(r, h, w, r_in, nu, nu_u, theta_dx, r_out, h_out):
     """One first-order upwind stage of Eq. (e1), written into ``r_out``, ``h_out``.
 
@@ -174,12 +163,6 @@ def upwind_stage_gated(r, h, w, r_in, nu, nu_u, theta_dx, r_out, h_out):
         h_left = h[i - 1] if i > 0 else h[i]
         ex = gate_erosion(nu_u * ((h[i] - h_left) - theta_dx), w[i])
         r_out[i], h_out[i] = settle(r_star, h[i], ex)
-
-
-@njit(cache=True)
-def muscl_stage(r, h, r_in, nu, nu_u, theta_dx, r_out, h_out):
-    """:func:`muscl_stage_gated` with every cell reached (w = 1): no gate."""
-    muscl_stage_gated(r, h, np.ones(r.shape[0]), r_in, nu, nu_u, theta_dx, r_out, h_out)
 
 
 @njit(cache=True)
@@ -229,13 +212,6 @@ def muscl_stage_gated(r, h, w, r_in, nu, nu_u, theta_dx, r_out, h_out):
 
 
 @njit(cache=True)
-def advance(r, h, r_in, nu, nu_u, theta_dx, order, r1, h1, r2, h2):
-    """:func:`advance_gated` with no gate: every cell counts as reached (w = 1)."""
-    w = np.ones(r.shape[0])
-    _march(r, h, w, r_in, nu, nu_u, theta_dx, order, False, r1, h1, r2, h2)
-
-
-@njit(cache=True)
 def advance_gated(r, h, w, r_in, nu, nu_u, theta_dx, order, r1, h1, r2, h2):
     """Advance ``r``, ``h`` in place by ``len(r_in)`` steps.
 
@@ -262,11 +238,6 @@ def advance_gated(r, h, w, r_in, nu, nu_u, theta_dx, order, r1, h1, r2, h2):
     r1, h1, r2, h2 : ndarray, shape (N,)
         Work arrays.
     """
-    _march(r, h, w, r_in, nu, nu_u, theta_dx, order, True, r1, h1, r2, h2)
-
-
-@njit(cache=True)
-def _march(r, h, w, r_in, nu, nu_u, theta_dx, order, gated, r1, h1, r2, h2):
     n = r.shape[0]
     if order == 1:
         # Ping-pong between (r, h) and (r1, h1) instead of copying back after every
@@ -274,12 +245,10 @@ def _march(r, h, w, r_in, nu, nu_u, theta_dx, order, gated, r1, h1, r2, h2):
         odd = False
         for s in range(r_in.shape[0]):
             if odd:
-                if gated:
-                    update_arrival(w, r1, r_in[s], nu)
+                update_arrival(w, r1, r_in[s], nu)
                 upwind_stage_gated(r1, h1, w, r_in[s], nu, nu_u, theta_dx, r, h)
             else:
-                if gated:
-                    update_arrival(w, r, r_in[s], nu)
+                update_arrival(w, r, r_in[s], nu)
                 upwind_stage_gated(r, h, w, r_in[s], nu, nu_u, theta_dx, r1, h1)
             odd = not odd
         if odd:
@@ -288,8 +257,7 @@ def _march(r, h, w, r_in, nu, nu_u, theta_dx, order, gated, r1, h1, r2, h2):
                 h[i] = h1[i]
         return
     for s in range(r_in.shape[0]):
-        if gated:
-            update_arrival(w, r, r_in[s], nu)
+        update_arrival(w, r, r_in[s], nu)
         muscl_stage_gated(r, h, w, r_in[s], nu, nu_u, theta_dx, r1, h1)
         muscl_stage_gated(r1, h1, w, r_in[s], nu, nu_u, theta_dx, r2, h2)
         for i in range(n):

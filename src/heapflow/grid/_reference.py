@@ -17,16 +17,13 @@ from ._kernels import gate_erosion as _gate_jit
 from ._kernels import settle as _settle_jit
 
 __all__ = [
-    "advance",
     "advance_gated",
     "char_advance",
     "char_step",
     "gate_erosion",
-    "muscl_stage",
     "muscl_stage_gated",
     "settle",
     "update_arrival",
-    "upwind_stage",
     "upwind_stage_gated",
 ]
 
@@ -55,11 +52,6 @@ def update_arrival(w, r, r_in, nu) -> None:
             carry = max(0.0, filled - 1.0)
 
 
-def upwind_stage(r, h, r_in, nu, nu_u, theta_dx, r_out, h_out) -> None:
-    """Twin of :func:`heapflow.grid._kernels.upwind_stage`."""
-    upwind_stage_gated(r, h, np.ones(r.size), r_in, nu, nu_u, theta_dx, r_out, h_out)
-
-
 def upwind_stage_gated(r, h, w, r_in, nu, nu_u, theta_dx, r_out, h_out) -> None:
     """Twin of :func:`heapflow.grid._kernels.upwind_stage_gated`."""
     r_right = np.append(r[1:], r_in)
@@ -67,11 +59,6 @@ def upwind_stage_gated(r, h, w, r_in, nu, nu_u, theta_dx, r_out, h_out) -> None:
     h_left = np.concatenate((h[:1], h[:-1]))
     ex = gate_erosion(nu_u * ((h - h_left) - theta_dx), w)
     r_out[:], h_out[:] = settle(r_star, h, ex)
-
-
-def muscl_stage(r, h, r_in, nu, nu_u, theta_dx, r_out, h_out) -> None:
-    """Twin of :func:`heapflow.grid._kernels.muscl_stage`."""
-    muscl_stage_gated(r, h, np.ones(r.size), r_in, nu, nu_u, theta_dx, r_out, h_out)
 
 
 def muscl_stage_gated(r, h, w, r_in, nu, nu_u, theta_dx, r_out, h_out) -> None:
@@ -96,22 +83,10 @@ def muscl_stage_gated(r, h, w, r_in, nu, nu_u, theta_dx, r_out, h_out) -> None:
     r_out[:], h_out[:] = settle(r_star, h, ex)
 
 
-def advance(r, h, r_in, nu, nu_u, theta_dx, order, r1, h1, r2, h2) -> None:
-    """Twin of :func:`heapflow.grid._kernels.advance`."""
-    _march(
-        r, h, np.ones(r.size), r_in, nu, nu_u, theta_dx, order, False, r1, h1, r2, h2
-    )
-
-
 def advance_gated(r, h, w, r_in, nu, nu_u, theta_dx, order, r1, h1, r2, h2) -> None:
     """Twin of :func:`heapflow.grid._kernels.advance_gated`."""
-    _march(r, h, w, r_in, nu, nu_u, theta_dx, order, True, r1, h1, r2, h2)
-
-
-def _march(r, h, w, r_in, nu, nu_u, theta_dx, order, gated, r1, h1, r2, h2) -> None:
     for value in r_in:
-        if gated:
-            update_arrival(w, r, value, nu)
+        update_arrival(w, r, value, nu)
         if order == 1:
             upwind_stage_gated(r, h, w, value, nu, nu_u, theta_dx, r1, h1)
             r[:], h[:] = r1, h1

@@ -3,7 +3,8 @@
 It unpacks the frozen problem into floats and arrays (the kernels never see a
 dataclass), sizes the grid from mass balance and grows it ahead of the pile, cuts
 [0, t_end] into chunks that end exactly on the output and record times, and calls
-:func:`heapflow.grid._kernels.advance` on each chunk. The grid layout is drawn in
+:func:`heapflow.grid._kernels.char_advance` (or ``advance_gated`` for the
+Courant-limited schemes) on each chunk. The grid layout is drawn in
 :mod:`heapflow.grid._kernels`; the method is explained in ``docs/method.md``.
 """
 

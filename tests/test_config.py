@@ -120,6 +120,18 @@ BAD = [
         "cfl",
     ),
     (
+        "cfl with richardson",
+        _edit('scheme = "characteristic"', 'scheme = "richardson"\ncfl = 0.5'),
+        [],
+        "scheme 'richardson' takes no cfl",
+    ),
+    (
+        "unknown scheme",
+        _edit('scheme = "characteristic"', 'scheme = "weno"'),
+        [],
+        "'characteristic', 'richardson', 'upwind', 'muscl'",
+    ),
+    (
         "kind is a list",
         _edit('kind = "constant"', 'kind = ["constant"]'),
         [],

@@ -107,6 +107,65 @@ def test_characteristic_scheme_is_first_order(name, lab):
     assert np.all(np.diff(errs, axis=0) < 0.0), msg
 
 
+# Minimum fitted orders (h, r, front) of scheme "richardson" (two characteristic
+# runs, dx and dx/2, extrapolated) over dx = L/20, L/40, L/80 (dx of its output
+# grid). Measured (h, r, front): (i) 1.28/1.02/1.29, 1.36/1.41/1.11, 1.02/1.07/1.17;
+# (i') 1.89/2.01/0.83, 1.98/1.97/0.84, 1.79/1.88/1.23; (ii, 3d*) 0.90/1.01/0.93,
+# 1.12/0.94/1.06, 1.61/1.53/1.45; (ii, d*/2) 1.11/0.80/0.96, 1.21/0.81/0.87,
+# 1.90/1.90/1.58 for v_u < v, = v, > v. Above 1 where the characteristic error is
+# C dx plus a smooth remainder; about 1 where it is not (case (ii) for v_u <= v:
+# the layers' edges stop and restart within a cell or two of a kink).
+RX_MIN = {
+    ("i", "vu<v"): (1.15, 0.9, 1.15),
+    ("i", "vu=v"): (1.2, 1.25, 1.0),
+    ("i", "vu>v"): (0.9, 0.95, 1.05),
+    ("i'", "vu<v"): (1.75, 1.85, 0.7),
+    ("i'", "vu=v"): (1.85, 1.85, 0.7),
+    ("i'", "vu>v"): (1.65, 1.75, 1.1),
+    ("ii-big", "vu<v"): (0.8, 0.9, 0.8),
+    ("ii-big", "vu=v"): (1.0, 0.8, 0.95),
+    ("ii-big", "vu>v"): (1.45, 1.4, 1.3),
+    ("ii-small", "vu<v"): (1.0, 0.7, 0.85),
+    ("ii-small", "vu=v"): (1.1, 0.7, 0.75),
+    ("ii-small", "vu>v"): (1.75, 1.75, 1.45),
+}
+RX_NS = (20, 40, 80)
+
+
+@pytest.mark.parametrize(("name", "lab"), sorted(RX_MIN))
+def test_richardson_orders(name, lab):
+    errs, fit, msg = _study(name, lab, "richardson", RX_NS)
+    print(msg)
+    for k, what in enumerate(("h", "r", "front")):
+        assert fit[k] >= RX_MIN[(name, lab)][k], f"order of {what} too low\n{msg}"
+    assert np.all(np.diff(errs, axis=0) < 0.0), msg
+
+
+# Case (i) with v_u > v is pre-asymptotic for the characteristic scheme at L/20-
+# L/80 (its orders there are still rising towards 1, docs/method.md): Richardson
+# ties it in h and r there and wins from L/160 on; every other case from L/20.
+RX_WINS_FROM = {("i", "vu>v"): 160}
+
+
+@pytest.mark.parametrize(("name", "lab"), sorted(RX_MIN))
+def test_richardson_beats_characteristic_at_equal_work(name, lab):
+    """Richardson on dx (runs on dx and dx/2: 5 units of work) against the
+    characteristic scheme on dx/2.5 (6.25 units): smaller L1(h), L1(r) and mean
+    front error, for less work."""
+    n = RX_WINS_FROM.get((name, lab), 40)
+    *e_rx, sol_rx = errors(name, V_US[lab], n, "richardson")
+    *e_ch, sol_ch = errors(name, V_US[lab], round(2.5 * n), "characteristic")
+    w_rx, w_ch = sol_rx.stats["cell_updates"], sol_ch.stats["cell_updates"]
+    msg = (
+        f"{name} {lab}: richardson L/{n} h, r, front = {np.array(e_rx)} (work {w_rx});"
+        f" characteristic L/{round(2.5 * n)} {np.array(e_ch)} (work {w_ch})"
+    )
+    print(msg)
+    assert w_rx < w_ch, msg
+    for k, what in enumerate(("h", "r", "front")):
+        assert e_rx[k] < e_ch[k], f"{what}: {msg}"
+
+
 @pytest.mark.parametrize("lab", sorted(V_US))
 def test_characteristic_beats_muscl_in_case_i_at_equal_work(lab):
     """Case (i) at t_8: the sharp front on dx/2 beats MUSCL's smeared one on dx, for

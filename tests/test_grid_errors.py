@@ -25,7 +25,8 @@ P = hf.Problem()
         ({"cfl": -0.1}, r"cfl = -0\.1"),
         (
             {"scheme": "weno"},
-            r"scheme = 'weno'; allowed: 'characteristic', 'upwind', 'muscl'",
+            r"scheme = 'weno'; allowed: 'characteristic', 'upwind', 'muscl', "
+            r"'richardson'",
         ),
         ({"n_record": 2}, r"n_record = 2"),
         ({"n_record": 3.7}, r"n_record = 3\.7; an integer >= 3"),

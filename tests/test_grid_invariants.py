@@ -127,7 +127,7 @@ def test_domain_grows_ahead_of_the_pile():
     assert sol.x[0] < sol.front[-1] - 5 * (sol.x[1] - sol.x[0])
 
 
-@pytest.mark.parametrize("scheme", ["characteristic", "upwind", "muscl"])
+@pytest.mark.parametrize("scheme", ["characteristic", "richardson", "upwind", "muscl"])
 def test_the_grid_grows_when_its_mass_balance_guess_is_short(scheme):
     """A callable that is 0.02 at every one of the 257 times the solver probes it
     with (0.02 + 0.1 sin^2 of 256 pi t / t_end) pours 0.07 on average: the first
@@ -174,7 +174,7 @@ def test_the_grid_holds_the_whole_initial_pile_for_a_short_run(initial, foot, t_
     assert sol.front[-1] == pytest.approx(ex.front[-1], abs=0.01)
 
 
-@pytest.mark.parametrize("scheme", ["characteristic", "upwind", "muscl"])
+@pytest.mark.parametrize("scheme", ["characteristic", "richardson", "upwind", "muscl"])
 def test_pitfall_2_no_erosion_at_the_convex_foot_of_a_critical_pile(scheme):
     """A MUSCL reconstruction of h overshoots the slope at the convex corner where a
     critical pile meets the bed, and erodes it. Here nothing may go below the

@@ -166,6 +166,60 @@ def test_char_advance_matches_twin(n, nu_u, k):
         assert np.all(a >= 0.0)
 
 
+@pytest.mark.parametrize("n", [2, 3, 40, 300])
+@pytest.mark.parametrize("dry", [0.0, 0.5, 1.0])
+def test_char_advance_feet_matches_twin(n, dry):
+    # The twin searches the whole grid for the foot every step; the kernel starts
+    # one cell left of the last one. dry = 1: the grid starts empty (the foot is
+    # the wall until the inflow arrives).
+    for trial in range(4):
+        r, h = _random_state(n)
+        lead = int(dry * n)
+        r[:lead] = 0.0
+        h[:lead] = 0.0
+        r_in = RNG.uniform(0.0, 0.2, 30) * (RNG.uniform(size=30) > 0.2)
+        first = np.flatnonzero(r + h > 0.0)
+        start = max(int(first[0]) - 1, 0) if first.size else n - 1
+        state_k, state_r = (r.copy(), h.copy()), (r.copy(), h.copy())
+        feet_k, feet_r = np.empty(30), np.empty(30)
+        dx = 0.01
+        nxt_k = K.char_advance_feet(*state_k, r_in, 10 / 3, 0.02, 5, dx, start, feet_k)
+        nxt_r = R.char_advance_feet(*state_r, r_in, 10 / 3, 0.02, 5, dx, start, feet_r)
+        for a, b in zip(state_k, state_r, strict=True):
+            np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-14)
+        # The foot itself: the same formula, centres computed in another order.
+        np.testing.assert_allclose(
+            feet_k, feet_r, rtol=0, atol=1e-12, err_msg=f"{trial}"
+        )
+        assert nxt_k == nxt_r
+        assert np.all(feet_k <= 0.0) and np.all(feet_k >= -n * dx)
+
+
+def test_foot_from_is_diagnostics_foot():
+    # Its twin is heapflow.diagnostics.foot on r + h (ramps, steps, one wet cell at
+    # the wall, an empty grid), searched from any start left of the first wet cell.
+    from heapflow.diagnostics import foot
+
+    dx = 0.02
+    for n in (2, 3, 9, 200):
+        x = -(n - np.arange(n) - 0.5) * dx
+        cases = [np.zeros((2, n))]
+        wall = np.zeros((2, n))
+        wall[0, -1] = 0.3
+        cases.append(wall)
+        for _ in range(6):
+            r, h = _random_state(n)
+            lead = int(RNG.integers(0, n))
+            r[:lead], h[:lead] = 0.0, 0.0
+            cases.append(np.array([r, h]))
+        for r, h in cases:
+            first = np.flatnonzero(r + h > 0.0)
+            for start in {0, max(int(first[0]) - 1, 0) if first.size else n - 1}:
+                xf, i = K.foot_from(r, h, start, dx)
+                assert xf == pytest.approx(foot(x, r + h), abs=1e-12)
+                assert i == (int(first[0]) if first.size else n)
+
+
 def test_char_step_in_place_is_out_of_place():
     # The fused sweep may write over its input (char_advance does, every step).
     n = 1300

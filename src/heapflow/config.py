@@ -68,7 +68,7 @@ __all__ = [
 
 CASES = ("empty", "linear", "critical")
 METHODS = ("grid", "exact")
-SCHEMES = ("characteristic", "upwind", "muscl")
+SCHEMES = ("characteristic", "richardson", "upwind", "muscl")
 #: Most output times a run may keep (``[output] n_eval``).
 MAX_N_EVAL = 100_000
 
@@ -94,8 +94,9 @@ class SolverSpec:
     cfl : float or None
         Courant number max(v, v_u) dt / dx of the grid method [-], in (0, 1]
         ((0, 0.5] for "muscl"); None: the solver's default.
-    scheme : {"characteristic", "upwind", "muscl"}
-        Scheme of the grid method (see ``docs/method.md``).
+    scheme : {"characteristic", "richardson", "upwind", "muscl"}
+        Scheme of the grid method (see ``docs/method.md``); "richardson" runs the
+        characteristic scheme on dx and dx / 2 and extrapolates.
     """
 
     method: str = "grid"
@@ -119,9 +120,9 @@ class SolverSpec:
                 + ", ".join(map(repr, SCHEMES))
             )
         top = 0.5 if self.scheme == "muscl" else 1.0
-        if self.scheme == "characteristic" and self.cfl is not None:
+        if self.scheme in ("characteristic", "richardson") and self.cfl is not None:
             raise ValueError(
-                f"SolverSpec.cfl = {self.cfl!r}; scheme 'characteristic' takes no cfl "
+                f"SolverSpec.cfl = {self.cfl!r}; scheme {self.scheme!r} takes no cfl "
                 "(its step is dx/v); remove cfl or choose 'upwind' or 'muscl'"
             )
         if self.cfl is not None and not (_is_num(self.cfl) and 0 < self.cfl <= top):
@@ -604,7 +605,9 @@ _COMMENTS = {
     ("solver", "method"): '"grid" (finite volumes) | "exact" (event-driven)',
     ("solver", "dx"): "grid: cell width [L], > 0",
     ("solver", "cfl"): "grid: Courant number, (0, 1] upwind, (0, 0.5] muscl",
-    ("solver", "scheme"): 'grid: "characteristic" (default) | "upwind" | "muscl"',
+    ("solver", "scheme"): (
+        'grid: "characteristic" (default) | "richardson" | "upwind" | "muscl"'
+    ),
     ("output", "t_end"): "final time [T], > 0",
     ("output", "times"): "instants of the profile figure [T]; [] = five even",
     ("output", "n_eval"): "evenly spaced output times kept in solution.nc, 2..100000",

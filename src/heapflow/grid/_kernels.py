@@ -30,7 +30,9 @@ from numba import njit
 __all__ = [
     "advance_gated",
     "char_advance",
+    "char_advance_feet",
     "char_step",
+    "foot_from",
     "gate_erosion",
     "muscl_stage_gated",
     "settle",
@@ -434,3 +436,58 @@ def char_advance(r, h, r_in, nu_u, theta_dx, k, r1, h1, tmp):
     buf, halo = _char_buffers(nu_u, 1.0, k)
     for st in range(r_in.shape[0]):
         _char_sweep(r, h, r_in[st], 1.0, nu_u, theta_dx, k, r, h, buf, halo)
+
+
+@njit(cache=True)
+def foot_from(r, h, start, dx):
+    """Foot of the pile [L] and its cell: :func:`heapflow.diagnostics.foot` of r + h.
+
+    The first cell with r + h > 0 is searched from ``start`` on (every cell left of
+    ``start`` must be empty); x = 0 is the wall, cell i has its right face at
+    -(N - 1 - i) dx. Returns ``(x_f, i)``; ``(0.0, N)`` if every cell is empty.
+    """
+    n = r.shape[0]
+    i = max(start, 0)
+    while i < n and r[i] + h[i] <= 0.0:
+        i += 1
+    if i >= n:
+        return 0.0, n
+    right = (-(n - i - 0.5) * dx) + 0.5 * dx
+    ui = r[i] + h[i]
+    if i + 1 >= n or r[i + 1] + h[i + 1] <= 0.0:
+        return right - dx * min(1.0, ui / max(ui, 1e-300)), i
+    u1 = r[i + 1] + h[i + 1]
+    s = ((r[i + 2] + h[i + 2]) - u1) / dx if i + 2 < n else 0.0
+    s = max(s, 0.0)
+    # The ramp-or-step model of diagnostics.foot: u_i dx = J l + S l^2 / 2.
+    a, b, c = 0.5 * s, 0.5 * s * dx - u1, ui * dx
+    ell = np.inf
+    if a > 0.0:
+        disc = b * b - 4.0 * a * c
+        if disc >= 0.0:
+            ell = (-b - np.sqrt(disc)) / (2.0 * a)
+    elif b < 0.0:
+        ell = -c / b
+    jump = u1 - s * (0.5 * dx + ell) if np.isfinite(ell) else -1.0
+    if not (np.isfinite(ell) and 0.0 <= ell <= dx and jump >= 0.0):
+        rho = ui / u1
+        ell = dx * min(1.0, rho + np.sqrt(rho * rho + rho))
+    return right - ell, i
+
+
+@njit(**_CHAR_JIT)
+def char_advance_feet(r, h, r_in, nu_u, theta_dx, k, dx, start, feet):
+    """:func:`char_advance`, and the foot after every step into ``feet`` [L].
+
+    ``start`` is a cell at or left of the first non-empty one; the search for the
+    foot starts one cell left of the last foot (r moves one cell a step and h
+    changes only where grains roll, so no cell further left can fill). Returns the
+    start for the next call.
+    """
+    buf, halo = _char_buffers(nu_u, 1.0, k)
+    for st in range(r_in.shape[0]):
+        _char_sweep(r, h, r_in[st], 1.0, nu_u, theta_dx, k, r, h, buf, halo)
+        xf, i = foot_from(r, h, start, dx)
+        feet[st] = xf
+        start = max(i - 1, 0)
+    return start

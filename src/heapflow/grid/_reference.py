@@ -13,12 +13,14 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..diagnostics import foot as _foot
 from ._kernels import gate_erosion as _gate_jit
 from ._kernels import settle as _settle_jit
 
 __all__ = [
     "advance_gated",
     "char_advance",
+    "char_advance_feet",
     "char_step",
     "gate_erosion",
     "muscl_stage_gated",
@@ -118,3 +120,15 @@ def char_advance(r, h, r_in, nu_u, theta_dx, k, r1, h1, tmp) -> None:
     for value in r_in:
         char_step(r, h, value, 1.0, nu_u, theta_dx, k, r1, h1, tmp)
         r[:], h[:] = r1, h1
+
+
+def char_advance_feet(r, h, r_in, nu_u, theta_dx, k, dx, start, feet) -> int:
+    """Twin of :func:`heapflow.grid._kernels.char_advance_feet` (full search)."""
+    x = -(r.size - np.arange(r.size) - 0.5) * dx
+    r1, h1 = np.empty_like(r), np.empty_like(h)
+    for st, value in enumerate(r_in):
+        char_step(r, h, value, 1.0, nu_u, theta_dx, k, r1, h1, None)
+        r[:], h[:] = r1, h1
+        feet[st] = _foot(x, r + h)
+    first = np.flatnonzero(r + h > 0.0)
+    return max(int(first[0]) - 1, 0) if first.size else r.size - 1

@@ -32,6 +32,8 @@ SCHEMES: dict[str, tuple[int, float, float]] = {
     "characteristic": (0, 1.0, 1.0),
     "upwind": (1, 1.0, 0.9),
     "muscl": (2, 0.5, 0.5),
+    # Two characteristic runs (dx and dx / 2) combined (grid/richardson.py).
+    "richardson": (0, 1.0, 1.0),
 }
 
 #: The keyword options of :func:`solve_grid` (``heapflow.solve(..., method="grid")``).
@@ -172,6 +174,7 @@ def check_grid_size(
     substeps: int,
     n_out: int,
     max_cell_updates: float,
+    runs: bool = False,
 ) -> None:
     """Refuse a grid that cannot resolve the pile, or that would not fit or end.
 
@@ -193,6 +196,9 @@ def check_grid_size(
         Output profiles kept.
     max_cell_updates : float
         Ceiling on cells x steps x sub-steps.
+    runs : bool
+        The two runs of scheme "richardson" (dx and dx / 2): 5 times the work and
+        3 times the memory of one run on dx.
 
     Raises
     ------
@@ -201,13 +207,15 @@ def check_grid_size(
         more than ``max_cell_updates`` of work.
     """
     what = f"the default dx = {dx:.3g}" if default_dx else f"dx = {dx!r}"
+    if runs:
+        what += " (with the dx/2 run of scheme 'richardson')"
     if not default_dx and length > 0.0 and length / dx < MIN_CELLS:
         raise ValueError(
             f"dx = {dx!r} is too coarse: the pile can reach {length:.3g} from the "
             f"wall by t_end = {t_end!r} (mass balance), so dx must be <= "
             f"{length / MIN_CELLS:.3g} (at least {MIN_CELLS} cells across it)"
         )
-    need = 8.0 * n_cells * (6 + 2 * n_out)
+    need = 8.0 * n_cells * (6 + 2 * n_out) * (3.0 if runs else 1.0)
     if need > MAX_BYTES:
         raise ValueError(
             f"{what} gives {n_cells:.3g} cells, which with {n_out} output times "
@@ -216,6 +224,7 @@ def check_grid_size(
             "config, [solver] dx and [output] n_eval)"
         )
     updates = float(n_cells) * math.ceil(t_end / dt) * max(substeps, 1)
+    updates *= 5.0 if runs else 1.0
     if updates > max_cell_updates:
         raise ValueError(
             f"{what} needs about {updates:.2g} cell updates ({n_cells:.3g} cells, "
@@ -345,6 +354,7 @@ def solve_grid(
     n_record: int = 2001,
     backend: str = "numba",
     max_cell_updates: float = MAX_CELL_UPDATES,
+    _step_feet: bool = False,
 ) -> Solution:
     """Solve Eq. (e1) for ``problem`` on [0, t_end] with finite volumes.
 
@@ -360,17 +370,22 @@ def solve_grid(
         Cell width [L], > 0. Default: the layer width L = (v + v_u) r0 / (v_u
         theta_f) (Eq. e8, with r0 the mean inflow) over 80 ("characteristic") or 40
         (the others), and at most 1/400 (1/200) of the expected extent of the pile.
-    scheme : {"characteristic", "upwind", "muscl"}
+    scheme : {"characteristic", "richardson", "upwind", "muscl"}
         ``"characteristic"`` (default): r moves exactly one cell per step (dt =
         dx / v) and h follows its uphill characteristic by linear interpolation;
         first order everywhere, fronts included (``docs/method.md``).
+        ``"richardson"``: the characteristic scheme on dx and on dx / 2,
+        extrapolated (2 u_{dx/2} - u_dx on the dx grid; the foot of each run
+        averaged over one cell-crossing time first); orders 1-2, and smaller
+        errors than "characteristic" for the same work (``grid/richardson.py``).
+        Its dx is the output grid; the default is twice the characteristic one.
         ``"upwind"``: first order, forward Euler. ``"muscl"``: MC-limited
         reconstruction of r, clipped limited slope of h, SSP-RK2; both smear a jump
         front, which costs accuracy after t1 in case (i).
     cfl : float, optional
         max(v, v_u) dt / dx; in (0, 1] for "upwind" (default 0.9), (0, 0.5] for
         "muscl" (default 0.5, the bound for r >= 0 within each stage). Not used by
-        "characteristic" (only None or 1 are accepted there).
+        "characteristic" and "richardson" (only None or 1 are accepted there).
     inflow : callable, optional
         r0(t) [L] as a Python function of t [T], replacing ``problem.inflow`` (the
         Problem dataclass holds only the parameter inflows). NaN or negative values,
@@ -391,6 +406,10 @@ def solve_grid(
         :data:`MAX_CELL_UPDATES`, about five minutes): a solve that needs more is
         refused before it starts, as is a dx coarser than 1/8 of the pile's reach
         or a grid that needs more than :data:`MAX_BYTES` of memory.
+    _step_feet : bool
+        Internal (scheme "richardson"): with "characteristic", also keep the foot
+        after every full step and at the record times, as ``stats["step_t"]``,
+        ``stats["step_front"]``.
 
     Returns
     -------
@@ -425,7 +444,7 @@ def solve_grid(
     order, cfl_max, cfl_default = SCHEMES[scheme]
     if order == 0 and cfl is not None and cfl != 1.0:
         raise ValueError(
-            f"cfl = {cfl!r}; scheme 'characteristic' takes no cfl (its step is dx/v, "
+            f"cfl = {cfl!r}; scheme {scheme!r} takes no cfl (its step is dx/v, "
             "v dt/dx = 1 exactly); leave cfl unset or choose scheme 'upwind' or "
             "'muscl'"
         )
@@ -469,7 +488,8 @@ def solve_grid(
     if default_dx:
         # The characteristic scheme's step is dx / v, several times longer than
         # the Courant-limited ones: twice the resolution for about the same work.
-        per = 80.0 if order == 0 else 40.0
+        # Richardson's dx is that of its coarse run (its fine run has dx / 2).
+        per = 80.0 if scheme == "characteristic" else 40.0
         guesses = [length / (5.0 * per)] if length > 0 else []
         if r_scale > 0.0:
             guesses.append(layer_width(mat, r_scale) / per)
@@ -491,7 +511,15 @@ def solve_grid(
         substeps=char_substeps(vu / v) if order == 0 else 1,
         n_out=te.size,
         max_cell_updates=max_cell_updates,
+        runs=scheme == "richardson",
     )
+    if scheme == "richardson":
+        from .richardson import solve_richardson
+
+        return solve_richardson(
+            problem, t_end, te, dx=dx, inflow=inflow, n_record=n_record,
+            backend=backend, max_cell_updates=max_cell_updates,
+        )  # fmt: skip
 
     kernels = _load_kernels(backend)
     t0_cpu, t0_wall = time.process_time(), time.perf_counter()
@@ -532,6 +560,9 @@ def solve_grid(
         k_full = char_substeps(vu / v)
         t_step, n_done = 0.0, 0
         live_r, live_h = r, h
+        # The foot after every full step (scheme "richardson" smooths it over a
+        # cell-crossing time, grid/richardson.py).
+        step_t, step_x = [np.zeros(1)], [np.array([rec_front[0]])]
         for t_next in stops[stops > 0.0]:
             n_full = math.floor((t_next - t_step) / dt_max * (1.0 + 1e-12))
             reach = v * (t_next - t_step) / dx + 1 + _GUARD
@@ -543,12 +574,22 @@ def solve_grid(
                 live_h = np.concatenate((np.zeros(add), live_h))
                 work = [np.empty(live_r.size) for _ in range(4)]
                 grown += 1
+                lead += add
             if n_full > 0:
                 edges = t_step + dt_max * np.arange(n_full + 1)
                 r_in = _inflow_means(problem, inflow, edges)
-                kernels.char_advance(
-                    live_r, live_h, r_in, vu / v, th * dx, k_full, *work[:3]
-                )
+                if _step_feet:
+                    feet = np.empty(n_full)
+                    kernels.char_advance_feet(
+                        live_r, live_h, r_in, vu / v, th * dx, k_full, dx,
+                        max(lead - 1, 0), feet,
+                    )  # fmt: skip
+                    step_t.append(edges[1:])
+                    step_x.append(feet)
+                else:
+                    kernels.char_advance(
+                        live_r, live_h, r_in, vu / v, th * dx, k_full, *work[:3]
+                    )
                 poured += v * dt_max * float(r_in.sum())
                 n_done += n_full
                 total_steps += n_full
@@ -623,6 +664,28 @@ def solve_grid(
     total = (R + H).sum(axis=1) * dx
     poured_out = mass0 + np.array([b for _, b in out_n])
     front = np.array([foot(x, R[j] + H[j]) for j in range(t_out.size)])
+    record_of_run = run_record(
+        dx=dx,
+        scheme=scheme,
+        cfl=cfl,
+        n_record=n_record,
+        backend=backend,
+        inflow=inflow,
+        steps=total_steps,
+        cells=n_final,
+        cpu=cpu,
+        wall=wall_s,
+        grown=grown,
+        dt_max=dt_max,
+    )
+    if _step_feet and order == 0:
+        # The full steps and the record times (partial steps on a copy, t_end
+        # among them), in time order.
+        st = np.concatenate([*step_t, np.asarray(rec_t)])
+        sx = np.concatenate([*step_x, np.asarray(rec_front)])
+        st, keep = np.unique(st, return_index=True)
+        record_of_run["stats"]["step_t"] = st
+        record_of_run["stats"]["step_front"] = sx[keep]
     return assemble_solution(
         problem,
         x=x,
@@ -633,20 +696,7 @@ def solve_grid(
         total=total,
         poured=poured_out,
         records=(rec_t, rec_front, rec_wall),
-        **run_record(
-            dx=dx,
-            scheme=scheme,
-            cfl=cfl,
-            n_record=n_record,
-            backend=backend,
-            inflow=inflow,
-            steps=total_steps,
-            cells=n_final,
-            cpu=cpu,
-            wall=wall_s,
-            grown=grown,
-            dt_max=dt_max,
-        ),
+        **record_of_run,
         message=f"grid solver ({scheme}) reached t_end = {t_end!r}",
         inflow=inflow,
     )

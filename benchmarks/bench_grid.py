@@ -190,7 +190,7 @@ def _at_cpu(cpu, err, c):
 
 def work_precision(quick: bool) -> str:
     ns = (10, 20, 40, 80) if quick else (10, 20, 40, 80, 160, 320)
-    schemes = ("characteristic", "upwind", "muscl")
+    schemes = ("characteristic", "richardson", "upwind", "muscl")
     out = []
     for v_u in V_US_WP:
         mat = hf.Material(v=1.0, v_u=v_u, theta_f=0.5)
@@ -216,7 +216,8 @@ def work_precision(quick: bool) -> str:
                     f"{cpu:.4f} | {eh:.2e} | {er:.2e} | {ef:.2e} | {efm:.2e} |"
                 )
         # Error of each variant at the CPU time of each characteristic run, over
-        # the characteristic's own error (> 1: characteristic is better).
+        # the characteristic's own error (> 1: characteristic is better, < 1: the
+        # variant is). Richardson's dx = L/n is its output (coarse) grid.
         ratio = [
             "| variant | at CPU of characteristic L/n | L1(h) ratio | L1(r) ratio | "
             "mean front ratio |",

@@ -14,7 +14,12 @@ from hypothesis import strategies as st
 
 import heapflow as hf
 from heapflow import exact
-from heapflow.grid.richardson import _nonnegative, combine_fields, smoothed_feet
+from heapflow.grid.richardson import (
+    _keep_sign_of_exchange,
+    _nonnegative,
+    combine_fields,
+    smoothed_feet,
+)
 from test_grid_invariants import inflows, piles
 
 DX = 0.01
@@ -91,18 +96,35 @@ def test_combination_pads_the_shorter_grid_with_bare_bed():
 
 
 def test_nonnegative_repair_keeps_every_grain():
-    rng = np.random.default_rng(5)
-    h = rng.uniform(-0.02, 0.3, (6, 50))
-    r = rng.uniform(-0.02, 0.2, (6, 50))
-    h[:, 10] = -0.05  # a cell whose h + r is negative
-    r[:, 10] = -0.01
-    col, tot = h + r, (h + r).sum(axis=1)
+    h = np.array([[0.0, 0.2, -0.01, 0.3, 0.0, 0.1, 0.05, 0.0]])
+    r = np.array([[0.0, 0.1, 0.05, -0.02, -0.03, 0.1, 0.0, -0.04]])
+    col, tot = (h + r).copy(), float((h + r).sum())
     _nonnegative(h, r)
     assert h.min() >= 0.0 and r.min() >= 0.0
-    np.testing.assert_allclose((h + r).sum(axis=1), tot, rtol=1e-14)
-    ok = col >= 0.0  # cells that were fine keep their h + r unless they paid a debt
-    ok[:, 10:12] = False
-    assert np.abs((h + r)[ok] - col[ok]).max() < 1e-15 or np.all(col[:, 10] < 0)
+    assert float((h + r).sum()) == pytest.approx(tot, rel=1e-15)
+    # Cells 2, 3: exchanges within the cell (h + r kept). Cell 4 (h + r = -0.03):
+    # emptied, its deficit taken from cell 5 uphill. Cell 7 (at the wall, -0.04):
+    # nothing uphill, taken from cell 6 downhill.
+    want = [0.0, 0.3, 0.04, 0.28, 0.0, 0.2 - 0.03, 0.05 - 0.04, 0.0]
+    np.testing.assert_allclose((h + r)[0], want, atol=1e-15)
+    assert np.all((h + r)[0, :4] == col[0, :4])
+    assert r[0, 2] == pytest.approx(0.04) and h[0, 2] == 0.0
+    assert r[0, 3] == 0.0 and h[0, 3] == pytest.approx(0.28)
+
+
+def test_the_extrapolation_keeps_the_sign_of_the_exchange():
+    # Cells: both runs deposited (the extrapolation would erode: clipped to h0),
+    # both eroded (it would deposit: clipped), the runs disagree (left alone), and
+    # an ordinary extrapolated deposit (left alone).
+    h0 = np.array([[1.0, 1.0, 1.0, 1.0]])
+    h_c = np.array([[1.004, 0.99, 1.002, 1.004]])
+    h_f = np.array([[1.001, 0.996, 0.999, 1.003]])
+    H = 2.0 * h_f - h_c
+    R = np.full((1, 4), 0.1)
+    before = H + R
+    _keep_sign_of_exchange(H, R, h_c, h_f, h0)
+    np.testing.assert_allclose(H[0], [1.0, 1.0, 0.996, 1.002], atol=1e-15)
+    np.testing.assert_allclose(H + R, before, atol=1e-15)  # an exchange in the cell
 
 
 def _case_i(vu):
@@ -179,3 +201,18 @@ def test_conservation_positivity(pile, inflow, vu):
     # The foot never moves uphill by more than a cell (the combination of two
     # sub-cell reconstructions).
     assert np.all(np.diff(sol.front) <= 1.5 * dx)
+
+
+def test_numpy_backend_is_the_same_scheme():
+    # The twins (char_advance_feet with a full foot search every step) give the
+    # same answer as the kernels.
+    p = hf.Problem(
+        material=hf.Material(v=1.0, v_u=2.0, theta_f=0.5),
+        inflow=hf.ConstantInflow(r0=0.1),
+        initial=hf.CriticalPile(d=0.3),
+    )
+    a = hf.solve(p, 1.0, dx=0.02, scheme="richardson", backend="numpy")
+    b = hf.solve(p, 1.0, dx=0.02, scheme="richardson")
+    np.testing.assert_allclose(a.h, b.h, atol=1e-13)
+    np.testing.assert_allclose(a.r, b.r, atol=1e-13)
+    np.testing.assert_allclose(a.front, b.front, atol=1e-12)

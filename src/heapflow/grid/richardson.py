@@ -30,6 +30,8 @@ comparison with ``characteristic``.
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 
 from ..solution import Solution
@@ -154,7 +156,8 @@ def _nonnegative(h: np.ndarray, r: np.ndarray) -> None:
     the fine one holds (next to a front, within a cell or two). A negative r or h
     is taken from the other field of the same cell (an exchange; h + r of the cell
     is kept); a cell whose h + r is itself negative is emptied and its deficit taken
-    from the next cells uphill, so that no grain is made or lost.
+    from the nearest cells uphill (downhill past the wall), so that no grain is
+    made or lost.
     """
     for j in range(h.shape[0]):
         hj, rj = h[j], r[j]
@@ -166,24 +169,20 @@ def _nonnegative(h: np.ndarray, r: np.ndarray) -> None:
         neg_h = hj < 0.0
         rj[neg_h] += hj[neg_h]
         hj[neg_h] = 0.0
-        # Both negative now only where h + r < 0: carry the deficit uphill.
-        carry = 0.0
-        for i in range(hj.size):
-            if carry < 0.0:
-                take_h = min(hj[i], -carry)
-                hj[i] -= take_h
-                carry += take_h
-                take_r = min(rj[i], -carry)
-                rj[i] -= take_r
-                carry += take_r
-            if rj[i] < 0.0:
-                carry += rj[i]
-                rj[i] = 0.0
-            if hj[i] < 0.0:
-                carry += hj[i]
-                hj[i] = 0.0
-        if carry < 0.0:  # nothing uphill to take from: give it back to the wall cell
-            rj[-1] += carry
+        # Now r < 0 only where h + r < 0 (and h = 0 there): take each such deficit
+        # from the nearest cells uphill, then downhill if the wall is reached (the
+        # total is the grains in the pile, > 0, so it is always covered).
+        n = hj.size
+        for i in np.flatnonzero(rj < 0.0):
+            need = -rj[i]
+            rj[i] = 0.0
+            for k in itertools.chain(range(i + 1, n), range(i - 1, -1, -1)):
+                if need <= 0.0:
+                    break
+                for field in (hj, rj):
+                    take = min(max(field[k], 0.0), need)
+                    field[k] -= take
+                    need -= take
 
 
 def _keep_sign_of_exchange(

@@ -210,14 +210,14 @@ def _match(found, want):
     return np.array([np.min(np.abs(found - w)) if found.size else np.inf for w in want])
 
 
-def _event_errors(name, lab, kinds_front, ns=NS):
+def _event_errors(name, lab, kinds_front, ns=NS, scheme="characteristic"):
     p, ex, t, length = case(name, V_US[lab])
     evs = [e for e in ex.events(t) if e.t < 0.95 * t]
     want_f = sorted({e.t for e in evs if e.kind in kinds_front})
     want_w = sorted({e.t for e in evs if e.kind is EventKind.BREAK_REACHES_WALL})
     out = []
     for n in ns:
-        sol = solve(p, t, t_eval=[t], dx=length / n, n_record=2001)
+        sol = solve(p, t, t_eval=[t], dx=length / n, n_record=2001, scheme=scheme)
         fk = [e.t for e in sol.events if e.kind is EventKind.FRONT_KINK]
         wk = [e.t for e in sol.events if e.kind is EventKind.WALL_KINK]
         out.append((_match(fk, want_f), _match(wk, want_w)))
@@ -238,6 +238,27 @@ def test_case_ii_event_times_converge(lab):
     assert np.all(np.isfinite(front)) and np.all(np.isfinite(wall)), msg
     assert front[-1] < 0.7 * front[0] and wall[-1] < 0.7 * wall[0], msg
     assert front[-1] < 0.02 and wall[-1] < 0.01, msg
+
+
+@pytest.mark.parametrize("lab", sorted(V_US))
+def test_richardson_case_ii_event_times_no_worse_at_equal_work(lab):
+    """Richardson's front kinks are those of its dx/2 run (the extrapolated foot
+    blips where a front stops abruptly), its wall kinks are found on the
+    extrapolated wall height: in case (ii) at L/40 both are found, the front's as
+    well as by the characteristic scheme at L/80 (about the same work), the wall's
+    better (measured 2.8-5.2x)."""
+    kinds = (EventKind.FRONT_STOPS, EventKind.FRONT_RESTARTS)
+    (rx,), t = _event_errors("ii-big", lab, kinds, (40,), "richardson")
+    (ch,), _ = _event_errors("ii-big", lab, kinds, (80,))
+    msg = (
+        f"{lab}: mean |t_event - exact| / t, richardson L/40 front "
+        f"{np.mean(rx[0]) / t:.2e} wall {np.mean(rx[1]) / t:.2e}; characteristic "
+        f"L/80 front {np.mean(ch[0]) / t:.2e} wall {np.mean(ch[1]) / t:.2e}"
+    )
+    print(msg)
+    assert np.all(np.isfinite(rx[0])) and np.all(np.isfinite(rx[1])), msg
+    assert np.mean(rx[0]) <= 1.1 * np.mean(ch[0]), msg
+    assert np.mean(rx[1]) < 0.7 * np.mean(ch[1]), msg
 
 
 @pytest.mark.parametrize("lab", sorted(V_US))

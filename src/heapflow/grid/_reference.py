@@ -22,6 +22,7 @@ __all__ = [
     "char_advance",
     "char_advance_feet",
     "char_step",
+    "foot_from",
     "gate_erosion",
     "muscl_stage_gated",
     "settle",
@@ -132,3 +133,10 @@ def char_advance_feet(r, h, r_in, nu_u, theta_dx, k, dx, start, feet) -> int:
         feet[st] = _foot(x, r + h)
     first = np.flatnonzero(r + h > 0.0)
     return max(int(first[0]) - 1, 0) if first.size else r.size - 1
+
+
+def foot_from(r, h, start, dx) -> tuple[float, int]:
+    """Twin of :func:`heapflow.grid._kernels.foot_from` (``start`` unused)."""
+    x = -(r.size - np.arange(r.size) - 0.5) * dx
+    first = np.flatnonzero(r + h > 0.0)
+    return _foot(x, r + h), int(first[0]) if first.size else r.size

@@ -30,12 +30,13 @@ comparison with ``characteristic``.
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 
 import numpy as np
 
 from ..solution import Solution
-from .solver import _cell_means, assemble_solution, run_record, solve_grid
+from .solver import _cell_means, _events, assemble_solution, run_record, solve_grid
 
 __all__ = ["combine_fields", "smoothed_feet", "solve_richardson"]
 
@@ -280,7 +281,7 @@ def solve_richardson(
     record["stats"]["cell_updates"] = c.stats["cell_updates"] + f.stats["cell_updates"]
     record["stats"]["fine_cells"] = f.stats["cells"]
     record["stats"]["fine_steps"] = f.stats["steps"]
-    return assemble_solution(
+    sol = assemble_solution(
         problem,
         x=x,
         t_out=t_out,
@@ -294,3 +295,10 @@ def solve_richardson(
         message=f"grid solver (richardson) reached t_end = {t_end!r}",
         inflow=inflow,
     )
+    # Front kinks are found on the dx/2 run's own foot: where the front stops
+    # abruptly the two runs overshoot by different fractions of their cells over a
+    # few steps, and the extrapolated foot has a blip there (about one cell for as
+    # long as that) that can hide the kink from the detector. Wall kinks are found
+    # on the extrapolated wall height, which has no such blip.
+    events = _events(rec_t, np.asarray(f.stats["record_front"]), rec_wall)
+    return dataclasses.replace(sol, events=events)

@@ -539,10 +539,16 @@ def solve_grid(
     grown = 0
     te_set = {float(s) for s in te}
 
+    rec_step_x = []
+
     def record(t_now: float) -> None:
         rec_t.append(t_now)
         rec_front.append(foot(_centres(r.size, dx), r + h))
         rec_wall.append(float(wall_extrapolate(h)))
+        if _step_feet:
+            # The foot by the kernels' own formula, as after every step: the
+            # step series must not jump by the round-off between the two.
+            rec_step_x.append(kernels.foot_from(r, h, 0, dx)[0])
 
     def output(t_now: float) -> None:
         out_r.append(r.copy())
@@ -562,7 +568,7 @@ def solve_grid(
         live_r, live_h = r, h
         # The foot after every full step (scheme "richardson" smooths it over a
         # cell-crossing time, grid/richardson.py).
-        step_t, step_x = [np.zeros(1)], [np.array([rec_front[0]])]
+        step_t, step_x = [np.zeros(1)], [np.array(rec_step_x[:1])]
         for t_next in stops[stops > 0.0]:
             n_full = math.floor((t_next - t_step) / dt_max * (1.0 + 1e-12))
             reach = v * (t_next - t_step) / dx + 1 + _GUARD
@@ -682,7 +688,7 @@ def solve_grid(
         # The full steps and the record times (partial steps on a copy, t_end
         # among them), in time order.
         st = np.concatenate([*step_t, np.asarray(rec_t)])
-        sx = np.concatenate([*step_x, np.asarray(rec_front)])
+        sx = np.concatenate([*step_x, np.asarray(rec_step_x)])
         st, keep = np.unique(st, return_index=True)
         record_of_run["stats"]["step_t"] = st
         record_of_run["stats"]["step_front"] = sx[keep]

@@ -22,7 +22,12 @@ one cell uphill and forward to where it is one cell downhill, the shorter of the
 two, so that the window stays one crossing wide next to a stop. Where the foot
 stands still the average is that value. At either end of the run a window
 centred on t does not fit; two windows on one side, linearly extrapolated to t,
-are used there.
+are used there where the foot moves steadily, its raw value where it does not.
+
+Both extrapolated fields are then made to keep two properties of each run:
+h, r >= 0 (by exchanges within a cell, and a deficit of h + r taken from the
+nearest cells) and the sign of h - h0 where both runs agree on it (no erosion
+where neither run eroded: pitfall 2). Neither changes the grains.
 
 ``docs/method.md`` ("Richardson") has the measured orders and the equal-cost
 comparison with ``characteristic``.

@@ -100,3 +100,36 @@ class KillOnce:
             os.close(fd)
             os.kill(os.getpid(), signal.SIGKILL)
         return float(np.float64(1.0))
+
+
+class KillSoonAfter:
+    """A metric that, the first time it runs on a run with v_u >= v_u_min, has its
+    worker process SIGKILLed ``delay`` seconds later, from a thread: the run itself
+    finishes, and its result may still sit on the dying worker, unfetched (the
+    scheduler then computes it again elsewhere). The marker holds the pid."""
+
+    __name__ = "kill_soon_after"
+
+    def __init__(self, marker: Path, v_u_min: float, delay: float):
+        self.marker = str(marker)
+        self.v_u_min = v_u_min
+        self.delay = delay
+
+    def __call__(self, solution) -> float:
+        import threading
+        import time
+
+        if solution.problem.material.v_u >= self.v_u_min:
+            try:
+                fd = os.open(self.marker, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+            except FileExistsError:
+                return 0.0
+            os.write(fd, str(os.getpid()).encode())
+            os.close(fd)
+
+            def kill():
+                time.sleep(self.delay)
+                os.kill(os.getpid(), signal.SIGKILL)
+
+            threading.Thread(target=kill, daemon=True).start()
+        return float(np.float64(1.0))

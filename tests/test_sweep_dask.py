@@ -20,6 +20,7 @@ from _sweep_helpers import (  # noqa: E402
     METRICS,
     VARY_24,
     KillOnce,
+    KillSoonAfter,
     metric_columns,
     sweep_text,
 )
@@ -48,6 +49,28 @@ def test_local_cluster_gives_the_serial_numbers(tmp_path, serial_24):
     assert len(pids) == 2 and str(os.getpid()) not in pids  # two worker processes
 
 
+@pytest.mark.parametrize("delay", [0.0, 0.01, 0.05])
+def test_a_worker_killed_just_after_a_run_still_gives_all_24_results(
+    tmp_path, serial_24, delay
+):
+    """The run finishes and its worker dies before the client has fetched the
+    result: the scheduler recomputes it elsewhere, and the sweep must wait for that
+    rather than count the run as lost (CI once saw a run reported lost so)."""
+    marker = tmp_path / "killed.pid"
+    res = sweep(
+        BASE,
+        VARY_24,
+        [*METRICS, KillSoonAfter(marker, v_u_min=3.0, delay=delay)],
+        out=tmp_path / "o",
+        workers=2,
+    )
+    assert marker.exists()
+    bad = res.table[res.table["status"] != "ok"]
+    msg = bad[[c for c in ("run", "status", "error") if c in bad]].to_string()
+    assert res.complete and res.computed == 24 and bad.empty, msg
+    assert len(list((tmp_path / "o" / "runs").glob("*.json"))) == 24
+
+
 def test_a_killed_worker_still_gives_all_24_results_once(tmp_path, serial_24):
     marker = tmp_path / "killed.pid"
     seen = collections.Counter()
@@ -61,7 +84,9 @@ def test_a_killed_worker_still_gives_all_24_results_once(tmp_path, serial_24):
     )
     killed = int(marker.read_text())  # the kill did happen, in a worker
     assert killed != os.getpid()
-    assert res.complete and res.computed == 24 and (res.table["status"] == "ok").all()
+    bad = res.table[res.table["status"] != "ok"]
+    msg = bad[[c for c in ("run", "status", "error") if c in bad]].to_string()
+    assert res.complete and res.computed == 24 and bad.empty, msg
     assert sorted(seen) == sorted(res.table["hash"]) and set(seen.values()) == {1}
     assert len(list((tmp_path / "o" / "runs").glob("*.json"))) == 24
     # The killed worker died on its first run with v_u >= 3: every such run was

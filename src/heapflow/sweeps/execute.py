@@ -234,8 +234,15 @@ class DaskExecutor(Executor):
             )
             by_key[fut.key] = run
             self.futures.append(fut)
-        for fut in as_completed(self.futures, loop=self.client.loop):
+        done = as_completed(self.futures, loop=self.client.loop)
+        for fut in done:
             run = by_key[fut.key]
+            if fut.status in ("pending", "lost"):
+                # It finished, but the worker holding its result died before the
+                # result was fetched: the scheduler computes it again elsewhere
+                # (seen in CI as a killed worker's run reported lost). Wait again.
+                done.add(fut)
+                continue
             if fut.status == "finished":
                 record, fields = fut.result()
                 yield run, record, fields, None

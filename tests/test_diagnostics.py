@@ -26,6 +26,14 @@ def test_foot_exact_on_ramp_and_step(xf, jump, slope):
     assert abs(D.foot(x, u) - xf) < 1e-9 * dx * 1e3
 
 
+@pytest.mark.parametrize(
+    ("x", "u"), [([], []), ([-0.5, 0.5], [1.0]), ([[-0.5, 0.5]], [[1.0, 1.0]])]
+)
+def test_foot_refuses_arrays_that_are_not_one_profile(x, u):
+    with pytest.raises(ValueError, match="same length >= 1.*got shapes"):
+        D.foot(np.array(x), np.array(u))
+
+
 def test_kinks_of_piecewise_linear_signal():
     t = np.linspace(0, 10, 2001)
     corners = [2.0, 5.5, 8.0]

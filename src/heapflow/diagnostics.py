@@ -55,6 +55,11 @@ def foot(x: np.ndarray, u: np.ndarray, tiny: float = 0.0) -> float:
     """
     x = np.asarray(x, dtype=float)
     u = np.asarray(u, dtype=float)
+    if x.ndim != 1 or u.shape != x.shape or x.size == 0:
+        raise ValueError(
+            f"foot needs x and u of one and the same length >= 1 (cell centres and "
+            f"their h + r); got shapes {x.shape} and {u.shape}"
+        )
     dx = float(x[1] - x[0]) if x.size > 1 else 1.0
     nz = np.flatnonzero(u > tiny)
     if nz.size == 0:

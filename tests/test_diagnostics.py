@@ -30,7 +30,7 @@ def test_foot_exact_on_ramp_and_step(xf, jump, slope):
     ("x", "u"), [([], []), ([-0.5, 0.5], [1.0]), ([[-0.5, 0.5]], [[1.0, 1.0]])]
 )
 def test_foot_refuses_arrays_that_are_not_one_profile(x, u):
-    with pytest.raises(ValueError, match="same length >= 1.*got shapes"):
+    with pytest.raises(ValueError, match=r"same length >= 1.*got shapes"):
         D.foot(np.array(x), np.array(u))
 
 

@@ -231,6 +231,20 @@ def work_precision(quick: bool) -> str:
                 ratio.append(
                     f"| {scheme} | {n} | " + " | ".join(f"{g:.2f}" for g in got) + " |"
                 )
+        # Richardson against the Courant-limited first-order scheme, at the CPU of
+        # each upwind run (< 1: richardson is better).
+        ratio += [
+            "",
+            "| variant | at CPU of upwind L/n | L1(h) ratio | L1(r) ratio | "
+            "mean front ratio |",
+            "|---|---|---|---|---|",
+        ]
+        d = np.array(data["richardson"])
+        for n, (c, *e) in zip(ns, np.array(data["upwind"]), strict=True):
+            got = [_at_cpu(d[:, 0], d[:, k + 1], c) / e[k] for k in range(3)]
+            ratio.append(
+                f"| richardson | {n} | " + " | ".join(f"{g:.2f}" for g in got) + " |"
+            )
         out.append(
             f"Case (i), v = 1, v_u = {v_u:.4g}, theta_f = 0.5, r0 = 0.1, t = t_20 = "
             f"{t:.3f}, L = {ex.layer_width:.4g}; "

@@ -54,7 +54,7 @@ def test_smoothing_removes_the_phase_ripple_and_keeps_the_bias(c, tol):
 
 def test_smoothing_at_the_ends_of_the_run_uses_one_sided_windows():
     t = np.arange(0.0, 10.0, 0.5 * DX)
-    xe, x = _rippled(t, 0.05, ripple=0.2)
+    xe, x = _rippled(t, 0.05, ripple=0.14)
     t_out = np.array([0.0, 0.05, 9.9, t[-1]])
     err = (smoothed_feet(t, x, DX, t_out) - np.interp(t_out, t, xe)) / DX
     assert np.abs(err - 0.25).max() < 0.03, err

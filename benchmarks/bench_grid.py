@@ -158,13 +158,19 @@ V_US_WP = (0.5, 1.0, 1.0 / 0.3)
 
 
 def _wp_run(p, ex, t, scheme, n, repeat=3):
-    """Errors at t and the best CPU time of ``repeat`` identical solves."""
+    """Errors at t and the best CPU time of ``repeat`` identical solves.
+
+    The CPU time is that of the whole ``hf.solve`` call (set-up, march, read-out of
+    the solution; for richardson both runs and their combination): the time to
+    solution a user waits for.
+    """
     cpu = np.inf
     for _ in range(repeat):
+        c0 = time.process_time()
         sol = hf.solve(
             p, t, t_eval=[t], dx=ex.layer_width / n, scheme=scheme, n_record=101
         )
-        cpu = min(cpu, sol.stats["cpu_time"])
+        cpu = min(cpu, time.process_time() - c0)
     x = sol.x
     dx = x[1] - x[0]
     eh = np.abs(sol.h[-1] - ex.h(x, t)).sum() * dx
@@ -248,7 +254,7 @@ def work_precision(quick: bool) -> str:
         out.append(
             f"Case (i), v = 1, v_u = {v_u:.4g}, theta_f = 0.5, r0 = 0.1, t = t_20 = "
             f"{t:.3f}, L = {ex.layer_width:.4g}; "
-            "CPU = best of 3 `stats['cpu_time']`\n\n"
+            "CPU = best of 3 whole `hf.solve` calls (time.process_time)\n\n"
             + "\n".join(rows)
             + "\n\n"
             + "\n".join(ratio)

@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import dataclasses
 import itertools
+import time
 
 import numpy as np
 
@@ -239,8 +240,11 @@ def solve_richardson(
     Runs the ``characteristic`` scheme on dx and dx / 2 and returns, on the dx
     grid, u_R = 2 u_{dx/2} - u_dx for h and r, the foot extrapolated the same way
     from each run's foot averaged over one cell-crossing time, the wall height and
-    the recorded foot and wall (events) likewise. Stats add up both runs.
+    the recorded foot and wall (events) likewise. Stats add up both runs; its
+    ``cpu_time`` and ``wall_time`` are those of the whole call (both runs and the
+    combination).
     """
+    t0_cpu, t0_wall = time.process_time(), time.perf_counter()
     kw = dict(
         scheme="characteristic", inflow=inflow, n_record=n_record, backend=backend,
         max_cell_updates=max_cell_updates, _step_feet=True,
@@ -278,8 +282,9 @@ def solve_richardson(
         inflow=inflow,
         steps=c.stats["steps"] + f.stats["steps"],
         cells=n,
-        cpu=c.stats["cpu_time"] + f.stats["cpu_time"],
-        wall=c.stats["wall_time"] + f.stats["wall_time"],
+        # Both runs, whole (their own read-out included), and the combination.
+        cpu=time.process_time() - t0_cpu,
+        wall=time.perf_counter() - t0_wall,
         grown=c.stats["grown"] + f.stats["grown"],
         dt_max=c.stats["dt_max"],
     )
@@ -299,6 +304,7 @@ def solve_richardson(
         **record,
         message=f"grid solver (richardson) reached t_end = {t_end!r}",
         inflow=inflow,
+        find_events=False,
     )
     # Front kinks are found on the dx/2 run's own foot: where the front stops
     # abruptly the two runs overshoot by different fractions of their cells over a

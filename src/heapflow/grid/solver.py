@@ -707,6 +707,9 @@ def solve_grid(
         **record_of_run,
         message=f"grid solver ({scheme}) reached t_end = {t_end!r}",
         inflow=inflow,
+        # A run inside scheme "richardson" (which finds the events once, on its
+        # combined records) needs none of its own.
+        find_events=not _step_feet,
     )
 
 
@@ -763,6 +766,7 @@ def assemble_solution(
     stats,
     message,
     inflow=None,
+    find_events=True,
 ) -> Solution:
     """The grid drivers' :class:`Solution`: outputs, diagnostics, events, stats.
 
@@ -773,6 +777,7 @@ def assemble_solution(
     its values at up to 257 of the record times, so that a saved run still says
     how it was poured. That table is a sketch of the callable (a pulse between two
     of its times is lost); the grains actually poured are ``poured``.
+    ``find_events=False`` leaves ``events`` empty (for a caller that finds them).
     """
     rec_t, rec_front, rec_wall = (np.array(a) for a in records)
     if inflow is not None:
@@ -788,7 +793,7 @@ def assemble_solution(
         r=R,
         h=H,
         front=front,
-        events=_events(rec_t, rec_front, rec_wall),
+        events=_events(rec_t, rec_front, rec_wall) if find_events else (),
         diagnostics={
             "wall_height": wall_extrapolate(H),
             "total": total,

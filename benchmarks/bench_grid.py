@@ -262,6 +262,43 @@ def work_precision(quick: bool) -> str:
     return "\n\n".join(out)
 
 
+def feet_overhead() -> str:
+    """char_advance_feet (richardson's runs) against char_advance, same state."""
+    rng = np.random.default_rng(1)
+    rows = [
+        "| cells | char_advance [cell-updates/s] | char_advance_feet | time ratio |",
+        "|---|---|---|---|",
+    ]
+    for n, steps in ((10_000, 2000), (1_000_000, 60)):
+        r = rng.uniform(0, 0.2, n)
+        h = np.cumsum(rng.uniform(0, 0.01, n))
+        r[: n // 10] = 0.0
+        h[: n // 10] = 0.0
+        r_in = np.full(steps, 0.1)
+        feet = np.empty(steps)
+        k = char_substeps(10 / 3)
+
+        calls = (
+            (K.char_advance, (r_in, 10 / 3, 0.01, k, None, None, None)),
+            (K.char_advance_feet, (r_in, 10 / 3, 0.01, k, 0.01, n // 10 - 1, feet)),
+        )
+        best = []
+        for fn, args in calls:
+            fn(r.copy(), h.copy(), *args)  # JIT
+            b = np.inf
+            for _ in range(7):
+                rr, hh = r.copy(), h.copy()
+                t0 = time.perf_counter()
+                fn(rr, hh, *args)
+                b = min(b, time.perf_counter() - t0)
+            best.append(b)
+        rows.append(
+            f"| {n:.0e} | {n * steps / best[0]:.3g} | {n * steps / best[1]:.3g} | "
+            f"{best[1] / best[0]:.3f} |"
+        )
+    return "v_u/v = 3.3 (5 sub-steps), best of 7\n\n" + "\n".join(rows)
+
+
 def cold_start() -> str:
     code = (
         "import time; t0 = time.perf_counter(); import heapflow as hf; "
@@ -313,7 +350,7 @@ def main(argv=None) -> int:
     ap.add_argument("--quick", action="store_true")
     ap.add_argument(
         "--only",
-        choices=("throughput", "work-precision", "cold-start"),
+        choices=("throughput", "work-precision", "feet", "cold-start"),
         help="run one part only",
     )
     args = ap.parse_args(argv)
@@ -321,6 +358,7 @@ def main(argv=None) -> int:
     parts = {
         "throughput": ("Kernel throughput", lambda: kernel_table(args.quick)),
         "work-precision": ("Work-precision", lambda: work_precision(args.quick)),
+        "feet": ("Foot after every step (richardson's runs)", feet_overhead),
         "cold-start": ("Cold start", cold_start),
     }
     for key, (title, make) in parts.items():

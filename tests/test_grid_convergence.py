@@ -109,24 +109,24 @@ def test_characteristic_scheme_is_first_order(name, lab):
 
 # Minimum fitted orders (h, r, front) of scheme "richardson" (two characteristic
 # runs, dx and dx/2, extrapolated) over dx = L/20, L/40, L/80 (dx of its output
-# grid). Measured (h, r, front): (i) 1.28/1.02/1.29, 1.36/1.41/1.11, 1.02/1.07/1.17;
-# (i') 1.89/2.01/0.83, 1.98/1.97/0.84, 1.79/1.88/1.23; (ii, 3d*) 0.90/1.01/0.93,
-# 1.12/0.94/1.06, 1.61/1.53/1.45; (ii, d*/2) 1.11/0.80/0.96, 1.21/0.81/0.87,
-# 1.90/1.90/1.58 for v_u < v, = v, > v. Above 1 where the characteristic error is
+# grid). Measured (h, r, front): (i) 1.28/1.02/1.16, 1.36/1.41/1.11, 1.02/1.07/1.24;
+# (i') 1.89/2.01/1.02, 1.98/1.97/1.01, 1.79/1.88/1.27; (ii, 3d*) 0.90/1.01/0.93,
+# 1.12/0.94/1.06, 1.61/1.53/1.40; (ii, d*/2) 1.11/0.80/0.94, 1.21/0.81/0.90,
+# 1.90/1.90/1.59 for v_u < v, = v, > v. Above 1 where the characteristic error is
 # C dx plus a smooth remainder; about 1 where it is not (case (ii) for v_u <= v:
 # the layers' edges stop and restart within a cell or two of a kink).
 RX_MIN = {
-    ("i", "vu<v"): (1.15, 0.9, 1.15),
+    ("i", "vu<v"): (1.15, 0.9, 1.0),
     ("i", "vu=v"): (1.2, 1.25, 1.0),
-    ("i", "vu>v"): (0.9, 0.95, 1.05),
-    ("i'", "vu<v"): (1.75, 1.85, 0.7),
-    ("i'", "vu=v"): (1.85, 1.85, 0.7),
-    ("i'", "vu>v"): (1.65, 1.75, 1.1),
+    ("i", "vu>v"): (0.9, 0.95, 1.1),
+    ("i'", "vu<v"): (1.75, 1.85, 0.9),
+    ("i'", "vu=v"): (1.85, 1.85, 0.9),
+    ("i'", "vu>v"): (1.65, 1.75, 1.15),
     ("ii-big", "vu<v"): (0.8, 0.9, 0.8),
     ("ii-big", "vu=v"): (1.0, 0.8, 0.95),
-    ("ii-big", "vu>v"): (1.45, 1.4, 1.3),
-    ("ii-small", "vu<v"): (1.0, 0.7, 0.85),
-    ("ii-small", "vu=v"): (1.1, 0.7, 0.75),
+    ("ii-big", "vu>v"): (1.45, 1.4, 1.25),
+    ("ii-small", "vu<v"): (1.0, 0.7, 0.8),
+    ("ii-small", "vu=v"): (1.1, 0.7, 0.8),
     ("ii-small", "vu>v"): (1.75, 1.75, 1.45),
 }
 RX_NS = (20, 40, 80)

@@ -216,3 +216,15 @@ def test_numpy_backend_is_the_same_scheme():
     np.testing.assert_allclose(a.h, b.h, atol=1e-13)
     np.testing.assert_allclose(a.r, b.r, atol=1e-13)
     np.testing.assert_allclose(a.front, b.front, atol=1e-12)
+
+
+def test_answer_does_not_depend_on_the_record_times():
+    # Only full steps (and t_end) feed the foot smoothing: the foot of a partial
+    # step at a record time is that of a state the march never has. With every
+    # record time in the series, n_record = 20001 moved the foot by 0.13 cells.
+    p = hf.Problem()
+    te = np.linspace(0.0, 1.0, 101)
+    a = hf.solve(p, 1.0, scheme="richardson", dx=0.01, n_record=3, t_eval=te)
+    b = hf.solve(p, 1.0, scheme="richardson", dx=0.01, n_record=20001, t_eval=te)
+    np.testing.assert_allclose(a.front, b.front, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(a.h, b.h, rtol=0, atol=1e-14)

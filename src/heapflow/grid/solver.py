@@ -410,7 +410,7 @@ def solve_grid(
         or a grid that needs more than :data:`MAX_BYTES` of memory.
     _step_feet : bool
         Internal (scheme "richardson"): with "characteristic", also keep the foot
-        after every full step and at the record times, as ``stats["step_t"]``,
+        after every full step and at t_end, as ``stats["step_t"]``,
         ``stats["step_front"]``.
 
     Returns
@@ -687,10 +687,13 @@ def solve_grid(
         dt_max=dt_max,
     )
     if _step_feet and order == 0:
-        # The full steps and the record times (partial steps on a copy, t_end
-        # among them), in time order.
-        st = np.concatenate([*step_t, np.asarray(rec_t)])
-        sx = np.concatenate([*step_x, np.asarray(rec_step_x)])
+        # The full steps, and t_end (a partial step on a copy if it falls inside
+        # one). Not the other record times: a partial step's foot is that of a
+        # state the march never has (r moved by a fraction of a cell), off the
+        # full steps' sequence by a fraction of a cell, and n_record = 20001
+        # interleaved enough of them to move richardson's foot by 0.13 cells.
+        st = np.concatenate([*step_t, np.asarray(rec_t[-1:])])
+        sx = np.concatenate([*step_x, np.asarray(rec_step_x[-1:])])
         st, keep = np.unique(st, return_index=True)
         record_of_run["stats"]["step_t"] = st
         record_of_run["stats"]["step_front"] = sx[keep]

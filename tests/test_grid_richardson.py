@@ -228,3 +228,20 @@ def test_answer_does_not_depend_on_the_record_times():
     b = hf.solve(p, 1.0, scheme="richardson", dx=0.01, n_record=20001, t_eval=te)
     np.testing.assert_allclose(a.front, b.front, rtol=0, atol=1e-12)
     np.testing.assert_allclose(a.h, b.h, rtol=0, atol=1e-14)
+
+
+@pytest.mark.parametrize("t_eval", [None, np.linspace(0.0, 1.0, 37)])
+def test_a_callable_that_jumps_inside_a_step_keeps_every_grain(t_eval):
+    # Each run integrating the callable over its own steps was given different
+    # grains where r0 jumps inside a step (3-point Gauss-Legendre): the combination
+    # then had a mass defect of 1.7e-4 (1.6e-3 relative). Both runs now integrate
+    # over the dx/2 steps, output times inside a step included.
+    def r0(t):
+        return np.where(np.asarray(t) < 0.5037, 0.2, 0.0)
+
+    p = hf.Problem()
+    s = hf.solve(p, 1.0, dx=0.01, scheme="richardson", inflow=r0, t_eval=t_eval)
+    fine = hf.solve(p, 1.0, dx=0.005, inflow=r0, t_eval=t_eval)
+    d = s.diagnostics
+    assert np.max(np.abs(d["mass_defect"])) < 1e-10 * d["total"][-1]
+    np.testing.assert_allclose(d["poured"], fine.diagnostics["poured"], rtol=1e-13)

@@ -249,8 +249,10 @@ def solve_richardson(
         scheme="characteristic", inflow=inflow, n_record=n_record, backend=backend,
         max_cell_updates=max_cell_updates, _step_feet=True,
     )  # fmt: skip
-    runs = [solve_grid(problem, t_end, t_eval, dx=d, **kw) for d in (dx, 0.5 * dx)]
-    c, f = runs
+    # The dx run integrates a callable inflow over half steps: both runs are then
+    # given the very same grains (3-point Gauss-Legendre on the dx/2 steps).
+    c = solve_grid(problem, t_end, t_eval, dx=dx, _half_steps=True, **kw)
+    f = solve_grid(problem, t_end, t_eval, dx=0.5 * dx, **kw)
     n = max(c.x.size, (f.x.size + 1) // 2)
     x = -(n - np.arange(n) - 0.5) * dx
     H, h_f = combine_fields(c.h, f.h, n)
@@ -272,7 +274,13 @@ def solve_richardson(
         c.stats["record_wall"]
     )
     total = (R + H).sum(axis=1) * dx
-    poured = np.asarray(f.diagnostics["poured"])
+    # Both runs were given the same grains (to round-off), so the combination was
+    # too: 2 P - P. (With each run integrating a callable over its own steps, an r0
+    # that jumps inside a step gave runs that differ by O(dt) in what they were
+    # poured, and the combination a mass defect of 1e-3 relative.)
+    poured = 2.0 * np.asarray(f.diagnostics["poured"]) - np.asarray(
+        c.diagnostics["poured"]
+    )
     record = run_record(
         dx=dx,
         scheme="richardson",

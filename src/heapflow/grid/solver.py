@@ -355,6 +355,7 @@ def solve_grid(
     backend: str = "numba",
     max_cell_updates: float = MAX_CELL_UPDATES,
     _step_feet: bool = False,
+    _half_steps: bool = False,
 ) -> Solution:
     """Solve Eq. (e1) for ``problem`` on [0, t_end] with finite volumes.
 
@@ -412,6 +413,10 @@ def solve_grid(
         Internal (scheme "richardson"): with "characteristic", also keep the foot
         after every full step and at t_end, as ``stats["step_t"]``,
         ``stats["step_front"]``.
+    _half_steps : bool
+        Internal (the dx run of scheme "richardson"): integrate a callable inflow
+        over the halves of each step, the steps of the dx/2 run, so that both runs
+        are given the very same grains.
 
     Returns
     -------
@@ -585,7 +590,15 @@ def solve_grid(
                 lead += add
             if n_full > 0:
                 edges = t_step + dt_max * np.arange(n_full + 1)
-                r_in = _inflow_means(problem, inflow, edges)
+                if _half_steps and inflow is not None:
+                    half = _inflow_means(
+                        problem,
+                        inflow,
+                        t_step + 0.5 * dt_max * np.arange(2 * n_full + 1),
+                    )
+                    r_in = 0.5 * (half[0::2] + half[1::2])
+                else:
+                    r_in = _inflow_means(problem, inflow, edges)
                 if _step_feet:
                     feet = np.empty(n_full)
                     kernels.char_advance_feet(
@@ -605,7 +618,15 @@ def solve_grid(
             rest = t_next - t_step
             if rest > 1e-12 * dt_max:
                 frac = v * rest / dx
-                r_in1 = _inflow_means(problem, inflow, np.array([t_step, t_next]))
+                mid = t_step + 0.5 * dt_max
+                if _half_steps and inflow is not None and t_next > mid:
+                    # Split where the dx/2 run's last full step ends.
+                    m = _inflow_means(problem, inflow, np.array([t_step, mid, t_next]))
+                    r_in1 = np.array(
+                        [(0.5 * dt_max * m[0] + (t_next - mid) * m[1]) / rest]
+                    )
+                else:
+                    r_in1 = _inflow_means(problem, inflow, np.array([t_step, t_next]))
                 r_out, h_out = np.empty(live_r.size), np.empty(live_r.size)
                 kernels.char_step(
                     live_r,

@@ -79,6 +79,17 @@ class CountCalls:
             return len(fh.read().splitlines())
 
 
+def _claim(marker: str) -> bool:
+    """Create ``marker`` atomically with this process's pid; False if it exists."""
+    try:
+        fd = os.open(marker, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+    except FileExistsError:
+        return False
+    os.write(fd, str(os.getpid()).encode())
+    os.close(fd)
+    return True
+
+
 class KillOnce:
     """A metric that kills its own worker process (SIGKILL) the first time it runs
     on a run with v_u >= v_u_min; the marker file, created atomically, holds the pid
@@ -92,12 +103,8 @@ class KillOnce:
 
     def __call__(self, solution) -> float:
         if solution.problem.material.v_u >= self.v_u_min:
-            try:
-                fd = os.open(self.marker, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
-            except FileExistsError:
+            if not _claim(self.marker):
                 return 0.0
-            os.write(fd, str(os.getpid()).encode())
-            os.close(fd)
             os.kill(os.getpid(), signal.SIGKILL)
         return float(np.float64(1.0))
 
@@ -120,12 +127,8 @@ class KillSoonAfter:
         import time
 
         if solution.problem.material.v_u >= self.v_u_min:
-            try:
-                fd = os.open(self.marker, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
-            except FileExistsError:
+            if not _claim(self.marker):
                 return 0.0
-            os.write(fd, str(os.getpid()).encode())
-            os.close(fd)
 
             def kill():
                 time.sleep(self.delay)

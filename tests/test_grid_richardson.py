@@ -81,17 +81,18 @@ def test_combination_cancels_an_error_proportional_to_dx():
     xf = -(2 * n - np.arange(2 * n) - 0.5) * dx / 2
     exact_c = xc**2 + dx**2 / 12
     exact_f = xf**2 + (dx / 2) ** 2 / 12
-    comb, fine = combine_fields(
+    comb, coarse, fine = combine_fields(
         (exact_c + a * dx)[None, :], (exact_f + a * dx / 2)[None, :], n
     )
     np.testing.assert_allclose(comb[0], exact_c, rtol=1e-13)
     np.testing.assert_allclose(fine[0], exact_c + a * dx / 2, rtol=1e-13)
+    np.testing.assert_allclose(coarse[0], exact_c + a * dx, rtol=1e-13)
 
 
 def test_combination_pads_the_shorter_grid_with_bare_bed():
     c = np.array([[1.0, 2.0]])
     f = np.array([[0.2, 0.4, 1.0, 1.0, 2.0, 2.0]])  # reaches one dx cell further
-    comb, _ = combine_fields(c, f, 3)
+    comb, _, _ = combine_fields(c, f, 3)
     np.testing.assert_allclose(comb[0], [0.6, 1.0, 2.0])
 
 

@@ -218,10 +218,12 @@ def _keep_sign_of_exchange(
 
 def combine_fields(
     coarse: np.ndarray, fine: np.ndarray, n: int
-) -> tuple[np.ndarray, np.ndarray]:
-    """(2 fine - coarse, fine) on the last ``n`` dx cells; arrays are [time, cell]."""
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(2 fine - coarse, coarse, fine), all on the last ``n`` dx cells; arrays are
+    [time, cell]."""
+    c = _onto(coarse, n, pairs=False)
     f = _onto(fine, n, pairs=True)
-    return 2.0 * f - _onto(coarse, n, pairs=False), f
+    return 2.0 * f - c, c, f
 
 
 def solve_richardson(
@@ -255,10 +257,10 @@ def solve_richardson(
     f = solve_grid(problem, t_end, t_eval, dx=0.5 * dx, **kw)
     n = max(c.x.size, (f.x.size + 1) // 2)
     x = -(n - np.arange(n) - 0.5) * dx
-    H, h_f = combine_fields(c.h, f.h, n)
-    R, _ = combine_fields(c.r, f.r, n)
+    H, h_c, h_f = combine_fields(c.h, f.h, n)
+    R, _, _ = combine_fields(c.r, f.r, n)
     h0 = _cell_means(problem, dx * np.arange(-n, 1, dtype=float))
-    _keep_sign_of_exchange(H, R, _onto(c.h, n, pairs=False), h_f, h0[None, :])
+    _keep_sign_of_exchange(H, R, h_c, h_f, h0[None, :])
     _nonnegative(H, R)
     t_out = c.t
     rec_t = np.asarray(c.stats["record_t"])

@@ -546,13 +546,13 @@ def solve_grid(
     grown = 0
     te_set = {float(s) for s in te}
 
-    rec_step_x = []
+    rec_step_x = []  # the foot at t = 0 and t_end for _step_feet
 
     def record(t_now: float) -> None:
         rec_t.append(t_now)
         rec_front.append(foot(_centres(r.size, dx), r + h))
         rec_wall.append(float(wall_extrapolate(h)))
-        if _step_feet:
+        if _step_feet and t_now in (0.0, t_end):
             # The foot by the kernels' own formula, as after every step: the
             # step series must not jump by the round-off between the two.
             rec_step_x.append(kernels.foot_from(r, h, 0, dx)[0])

@@ -37,9 +37,18 @@ def case(name: str, vu: float):
     raise ValueError(name)
 
 
-def errors(name: str, vu: float, n: int, scheme: str, n_record: int = 401):
-    """L1 errors of h and r [L^2] and the front error [L] with dx = L / n."""
-    p, ex, t, length = case(name, vu)
+def errors(
+    name: str,
+    vu: float,
+    n: int,
+    scheme: str,
+    n_record: int = 401,
+    t: float | None = None,
+):
+    """L1 errors of h and r [L^2] and the front error [L] with dx = L / n, at the
+    case's own time or at ``t``."""
+    p, ex, t_case, length = case(name, vu)
+    t = t_case if t is None else t
     sol = solve(p, t, t_eval=[t], dx=length / n, scheme=scheme, n_record=n_record)
     x = sol.x
     dx = float(x[1] - x[0])

@@ -144,6 +144,8 @@ def test_richardson_orders(name, lab):
 # Case (i) with v_u > v is pre-asymptotic for the characteristic scheme at L/20-
 # L/80 (its orders there are still rising towards 1, docs/method.md): Richardson
 # ties it in h and r there and wins from L/160 on; every other case from L/20.
+# t_8 ends an interval in which a break runs uphill, where the extrapolation is
+# only first order (test_richardson_order_over_one_period_of_case_i).
 RX_WINS_FROM = {("i", "vu>v"): 160}
 
 
@@ -298,3 +300,33 @@ def test_case_i_later_event_times_converge(lab):
     print(msg)
     assert wall[-1] < 0.6 * wall[0] and front[-1] < 0.6 * front[0], msg
     assert wall[-1] < 0.01 and front[-1] < 0.01, msg
+
+
+@pytest.mark.parametrize("lab", sorted(V_US))
+def test_richardson_order_over_one_period_of_case_i(lab):
+    """Case (i), Eq. (e7): each period has an interval (t_{2m+1}, t_{2m+2}) in which
+    a break runs uphill from the front to the wall, and one (t_{2m+2}, t_{2m+3}) in
+    which the next runs downhill at v. In the second the characteristic error is
+    C dx plus a smooth remainder and the extrapolation is second order (measured
+    L1(h) orders 1.92-2.02 over L/40-L/160); in the first it is not (the
+    characteristic error per dx still rises with n up to L/1280, docs/method.md)
+    and the extrapolation is first order (1.02-1.20)."""
+    _, ex, _, _ = case("i", V_US[lab])
+    t19, t20, t21 = (float(ex.event_time(k)) for k in (19, 20, 21))
+    uphill, downhill = 0.5 * (t19 + t20), t20 + 0.3 * (t21 - t20)
+    times = (uphill, downhill)
+    errs = np.array(
+        [
+            [errors("i", V_US[lab], n, "richardson", t=t)[0] for t in times]
+            for n in (40, 80, 160)
+        ]
+    )
+    fit_up, fit_down = fitted_order(errs[:, 0]), fitted_order(errs[:, 1])
+    msg = (
+        f"{lab}: L1(h) at t = {uphill:.3f} (uphill break) {errs[:, 0]}, order "
+        f"{fit_up:.2f}; at t = {downhill:.3f} (downhill) {errs[:, 1]}, order "
+        f"{fit_down:.2f}"
+    )
+    print(msg)
+    assert fit_down >= 1.7, msg
+    assert fit_up >= 0.85, msg

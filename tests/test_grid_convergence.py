@@ -9,11 +9,14 @@ margin of about 0.1-0.15; the errors are printed on failure.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
 from _grid_cases import V_US, case, errors, fitted_order
 from heapflow.events import EventKind
+from heapflow.grid.solver import char_substeps, fine_substeps
 from heapflow.solve import solve
 
 NS = (10, 20, 40)
@@ -109,25 +112,25 @@ def test_characteristic_scheme_is_first_order(name, lab):
 
 # Minimum fitted orders (h, r, front) of scheme "richardson" (two characteristic
 # runs, dx and dx/2, extrapolated) over dx = L/20, L/40, L/80 (dx of its output
-# grid). Measured (h, r, front): (i) 1.28/1.02/1.16, 1.36/1.41/1.11, 1.02/1.07/1.24;
-# (i') 1.89/2.01/1.02, 1.98/1.97/1.01, 1.79/1.88/1.27; (ii, 3d*) 0.90/1.01/0.93,
-# 1.12/0.94/1.06, 1.61/1.53/1.40; (ii, d*/2) 1.11/0.80/0.94, 1.21/0.81/0.90,
-# 1.90/1.90/1.59 for v_u < v, = v, > v. Above 1 where the characteristic error is
+# grid). Measured (h, r, front): (i) 1.28/1.02/1.16, 1.36/1.41/1.11, 1.49/1.44/1.48;
+# (i') 1.89/2.01/1.02, 1.98/1.97/1.01, 1.77/1.84/1.04; (ii, 3d*) 0.90/1.01/0.93,
+# 1.12/0.94/1.06, 1.52/1.39/1.40; (ii, d*/2) 1.11/0.80/0.94, 1.21/0.81/0.90,
+# 1.73/1.78/1.42 for v_u < v, = v, > v. Above 1 where the characteristic error is
 # C dx plus a smooth remainder; about 1 where it is not (case (ii) for v_u <= v:
 # the layers' edges stop and restart within a cell or two of a kink).
 RX_MIN = {
     ("i", "vu<v"): (1.15, 0.9, 1.0),
     ("i", "vu=v"): (1.2, 1.25, 1.0),
-    ("i", "vu>v"): (0.9, 0.95, 1.1),
+    ("i", "vu>v"): (1.35, 1.3, 1.3),
     ("i'", "vu<v"): (1.75, 1.85, 0.9),
     ("i'", "vu=v"): (1.85, 1.85, 0.9),
-    ("i'", "vu>v"): (1.65, 1.75, 1.15),
+    ("i'", "vu>v"): (1.65, 1.7, 0.9),
     ("ii-big", "vu<v"): (0.8, 0.9, 0.8),
     ("ii-big", "vu=v"): (1.0, 0.8, 0.95),
-    ("ii-big", "vu>v"): (1.45, 1.4, 1.25),
+    ("ii-big", "vu>v"): (1.4, 1.25, 1.25),
     ("ii-small", "vu<v"): (1.0, 0.7, 0.8),
     ("ii-small", "vu=v"): (1.1, 0.7, 0.8),
-    ("ii-small", "vu>v"): (1.75, 1.75, 1.45),
+    ("ii-small", "vu>v"): (1.6, 1.65, 1.3),
 }
 RX_NS = (20, 40, 80)
 
@@ -141,26 +144,26 @@ def test_richardson_orders(name, lab):
     assert np.all(np.diff(errs, axis=0) < 0.0), msg
 
 
-# Case (i) with v_u > v is pre-asymptotic for the characteristic scheme at L/20-
-# L/80 (its orders there are still rising towards 1, docs/method.md): Richardson
-# ties it in h and r there and wins from L/160 on; every other case from L/20.
-# t_8 ends an interval in which a break runs uphill, where the extrapolation is
-# only first order (test_richardson_order_over_one_period_of_case_i).
-RX_WINS_FROM = {("i", "vu>v"): 160}
-
-
 @pytest.mark.parametrize(("name", "lab"), sorted(RX_MIN))
 def test_richardson_beats_characteristic_at_equal_work(name, lab):
-    """Richardson on dx (runs on dx and dx/2: 5 units of work) against the
-    characteristic scheme on dx/2.5 (6.25 units): smaller L1(h), L1(r) and mean
-    front error, for less work."""
-    n = RX_WINS_FROM.get((name, lab), 40)
-    *e_rx, sol_rx = errors(name, V_US[lab], n, "richardson")
-    *e_ch, sol_ch = errors(name, V_US[lab], round(2.5 * n), "characteristic")
-    w_rx, w_ch = sol_rx.stats["cell_updates"], sol_ch.stats["cell_updates"]
+    """Richardson on L/40 (runs on dx and dx/2: 5 units of cell updates) against
+    the characteristic scheme on L/100 (6.25 units): smaller L1(h), L1(r) and mean
+    front error, for less work. Work counts h sub-steps too: where v_u > v
+    richardson's runs take more of them (fine_substeps), and the characteristic
+    grid is refined by the square root of the ratio (L/118 for v_u = v/0.3).
+    Measured margins 1.05-40x; the smallest, case (i) with v_u > v, 1.26 / 1.05 /
+    3.2x (at L/20 richardson loses there, 0.75 / 0.62 / 2.2x; at L/80 it wins by
+    1.9 / 1.7 / 4.4x)."""
+    n, vu = 40, V_US[lab]
+    n_ch = round(2.5 * n * math.sqrt(fine_substeps(vu) / char_substeps(vu)))
+    *e_rx, sol_rx = errors(name, vu, n, "richardson")
+    *e_ch, sol_ch = errors(name, vu, n_ch, "characteristic")
+    w_rx, w_ch = (
+        s.stats["cell_updates"] * s.stats["h_substeps"] for s in (sol_rx, sol_ch)
+    )
     msg = (
         f"{name} {lab}: richardson L/{n} h, r, front = {np.array(e_rx)} (work {w_rx});"
-        f" characteristic L/{round(2.5 * n)} {np.array(e_ch)} (work {w_ch})"
+        f" characteristic L/{n_ch} {np.array(e_ch)} (work {w_ch})"
     )
     print(msg)
     assert w_rx < w_ch, msg
@@ -310,7 +313,7 @@ def test_richardson_order_over_one_period_of_case_i(lab):
     C dx plus a smooth remainder and the extrapolation is second order (measured
     L1(h) orders 1.92-2.02 over L/40-L/160); in the first it is not (the
     characteristic error per dx still rises with n up to L/1280, docs/method.md)
-    and the extrapolation is first order (1.02-1.20)."""
+    and the extrapolation is first order (1.02-1.30)."""
     _, ex, _, _ = case("i", V_US[lab])
     t19, t20, t21 = (float(ex.event_time(k)) for k in (19, 20, 21))
     uphill, downhill = 0.5 * (t19 + t20), t20 + 0.3 * (t21 - t20)

@@ -20,6 +20,7 @@ from heapflow.grid.richardson import (
     combine_fields,
     smoothed_feet,
 )
+from heapflow.grid.solver import char_substeps, fine_substeps
 from test_grid_invariants import inflows, piles
 
 DX = 0.01
@@ -147,6 +148,30 @@ def test_stats_add_up_both_runs_and_dx_is_the_output_grid():
     # The default dx is twice the characteristic default: the fine run is that one.
     d = hf.solve(p, 3.0, scheme="richardson")
     assert d.options["dx"] == pytest.approx(2 * hf.solve(p, 3.0).options["dx"])
+
+
+@pytest.mark.parametrize("nu", [0.3, 0.5, 0.85, 1.0, 1.2, 1.5, 2.0, 10 / 3, 6.0, 12.0])
+def test_fine_substeps_move_h_at_most_half_a_cell_where_v_u_exceeds_v(nu):
+    """Where h climbs more than a cell per step the runs of "richardson" move it by
+    at most half a cell per sub-step, with the fewest sub-steps that do; elsewhere
+    they take the characteristic default."""
+    k, k0 = fine_substeps(nu), char_substeps(nu)
+    if nu <= 1.0:
+        assert k == k0
+    else:
+        assert nu / k <= 0.5 + 1e-12 and k >= k0
+        assert k == k0 or nu / (k - 1) > 0.5
+
+
+@pytest.mark.parametrize("vu", [0.5, 1.0, 10 / 3])
+def test_the_runs_take_the_fine_substeps_and_say_so(vu):
+    p, mat = _case_i(vu)
+    L = exact.empty_constant(mat, 0.1).layer_width
+    s = hf.solve(p, 2.0, dx=L / 20, scheme="richardson")
+    c = hf.solve(p, 2.0, dx=L / 20)
+    assert s.stats["h_substeps"] == fine_substeps(vu)
+    assert c.stats["h_substeps"] == char_substeps(vu)
+    assert hf.solve(p, 2.0, dx=L / 20, scheme="upwind").stats["h_substeps"] == 1
 
 
 def test_richardson_refuses_a_cfl_and_the_models_beyond_the_paper():

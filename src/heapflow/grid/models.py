@@ -453,6 +453,7 @@ def solve_models(
         wall=wall_s,
         grown=grown,
         dt_max=dt_full if scheme == "characteristic" else float("nan"),
+        h_substeps=k_thick if char and not thin else None,
     )
     record["options"]["model"] = repr(model)
     if scheme == "godunov":

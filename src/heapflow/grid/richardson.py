@@ -239,7 +239,8 @@ def solve_richardson(
 ) -> Solution:
     """Scheme ``"richardson"`` of :func:`heapflow.grid.solve_grid` (options checked).
 
-    Runs the ``characteristic`` scheme on dx and dx / 2 and returns, on the dx
+    Runs the ``characteristic`` scheme (with h sub-steps of at most half a cell,
+    :func:`heapflow.grid.solver.fine_substeps`) on dx and dx / 2 and returns, on the dx
     grid, u_R = 2 u_{dx/2} - u_dx for h and r, the foot extrapolated the same way
     from each run's foot averaged over one cell-crossing time, the wall height and
     the recorded foot and wall (events) likewise. Stats add up both runs; its
@@ -249,7 +250,7 @@ def solve_richardson(
     t0_cpu, t0_wall = time.process_time(), time.perf_counter()
     kw = dict(
         scheme="characteristic", inflow=inflow, n_record=n_record, backend=backend,
-        max_cell_updates=max_cell_updates, _step_feet=True,
+        max_cell_updates=max_cell_updates, _step_feet=True, _fine_h=True,
     )  # fmt: skip
     # The dx run integrates a callable inflow over half steps: both runs are then
     # given the very same grains (3-point Gauss-Legendre on the dx/2 steps).
@@ -297,6 +298,7 @@ def solve_richardson(
         wall=time.perf_counter() - t0_wall,
         grown=c.stats["grown"] + f.stats["grown"],
         dt_max=c.stats["dt_max"],
+        h_substeps=f.stats["h_substeps"],
     )
     record["stats"]["cell_updates"] = c.stats["cell_updates"] + f.stats["cell_updates"]
     record["stats"]["fine_cells"] = f.stats["cells"]

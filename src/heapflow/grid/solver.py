@@ -356,6 +356,7 @@ def solve_grid(
     max_cell_updates: float = MAX_CELL_UPDATES,
     _step_feet: bool = False,
     _half_steps: bool = False,
+    _fine_h: bool = False,
 ) -> Solution:
     """Solve Eq. (e1) for ``problem`` on [0, t_end] with finite volumes.
 
@@ -417,6 +418,9 @@ def solve_grid(
         Internal (the dx run of scheme "richardson"): integrate a callable inflow
         over the halves of each step, the steps of the dx/2 run, so that both runs
         are given the very same grains.
+    _fine_h : bool
+        Internal (both runs of scheme "richardson"): h sub-steps of at most half a
+        cell where v_u > v (:func:`fine_substeps`).
 
     Returns
     -------
@@ -505,6 +509,7 @@ def solve_grid(
         dx = _check_positive("dx", dx, "the cell width must be finite and > 0")
     n_cells = max(math.ceil(length / dx) + _GUARD, 2 * _GUARD)
     dt_max = cfl * dx / max(v, vu) if order > 0 else dx / v
+    substeps = fine_substeps if _fine_h or scheme == "richardson" else char_substeps
     check_grid_size(
         dx=dx,
         default_dx=default_dx,
@@ -515,7 +520,7 @@ def solve_grid(
         n_cells=n_cells,
         t_end=t_end,
         dt=dt_max,
-        substeps=char_substeps(vu / v) if order == 0 else 1,
+        substeps=substeps(vu / v) if order == 0 else 1,
         n_out=te.size,
         max_cell_updates=max_cell_updates,
         runs=scheme == "richardson",
@@ -570,7 +575,7 @@ def solve_grid(
         # The characteristic march: full steps of dx / v only; an output or record
         # time inside a step gets a partial step on a copy, so the march itself never
         # takes a step with v dt / dx < 1 (which would smear a jump front).
-        k_full = char_substeps(vu / v)
+        k_full = substeps(vu / v)
         t_step, n_done = 0.0, 0
         live_r, live_h = r, h
         # The foot after every full step (scheme "richardson" smooths it over a
@@ -635,7 +640,7 @@ def solve_grid(
                     frac,
                     vu / v,
                     th * dx,
-                    char_substeps(frac * vu / v),
+                    substeps(frac * vu / v),
                     r_out,
                     h_out,
                     work[2],
@@ -706,6 +711,7 @@ def solve_grid(
         wall=wall_s,
         grown=grown,
         dt_max=dt_max,
+        h_substeps=substeps(vu / v) if order == 0 else 1,
     )
     if _step_feet and order == 0:
         # The full steps, and t_end (a partial step on a copy if it falls inside
@@ -751,10 +757,13 @@ def run_record(
     wall,
     grown,
     dt_max,
+    h_substeps=None,
 ) -> dict:
     """The ``options`` and ``stats`` of a grid run, as :func:`assemble_solution`
-    takes them (the drivers add their own entries)."""
-    return {
+    takes them (the drivers add their own entries). ``h_substeps``: the h sub-steps
+    of a full characteristic step, where it is fixed (1 for the Courant-limited
+    schemes; not given where it varies from step to step)."""
+    out = {
         "options": {
             "dx": dx,
             "scheme": scheme,
@@ -773,6 +782,9 @@ def run_record(
             "dt_max": dt_max,
         },
     }
+    if h_substeps is not None:
+        out["stats"]["h_substeps"] = int(h_substeps)
+    return out
 
 
 def assemble_solution(
@@ -868,6 +880,26 @@ def char_substeps(nu_u: float) -> int:
     # it is within 0.2 of it, and the fewest sub-steps that move away have s <= 0.8.
     if nu_u / k > 0.8:
         k = math.ceil(nu_u / 0.8)
+    return k
+
+
+def fine_substeps(nu_u: float) -> int:
+    """Sub-steps of the runs of scheme "richardson": as :func:`char_substeps`, but
+    where h climbs more than one cell per step (v_u > v) each sub-step moves it by
+    at most half a cell, s = nu_u / k <= 1/2.
+
+    Why only there, and why at all (docs/method.md, "Richardson"): with v_u > v the
+    characteristic error while a break climbs to the wall is not yet C dx at
+    coarse dx (its L1(h) / dx grows by 36 % from L/80 to L/320 in case (i) with
+    v_u = v/0.3 and the default k = 5, by 19 % with k = 7), and the extrapolation
+    cancels only the C dx part: with k = 7 it is 2x more accurate for 1.4x the
+    work. For one run the gain about pays for the extra sub-steps, and for
+    v_u <= v more sub-steps than the default make the error larger (s = 1/4
+    against 1/2: 1.2-1.35x in case (i)).
+    """
+    k = char_substeps(nu_u)
+    if nu_u > 1.0:
+        k = max(k, math.ceil(2.0 * nu_u * (1.0 - 1e-12)))
     return k
 
 

@@ -378,11 +378,12 @@ def solve_grid(
         first order everywhere, fronts included (``docs/method.md``).
         ``"richardson"``: the characteristic scheme on dx and on dx / 2,
         extrapolated (2 u_{dx/2} - u_dx on the dx grid; the foot of each run
-        averaged over one cell-crossing time first); orders 0.8-2, and smaller
-        errors than "characteristic" for the same work from dx = L/40 (where
-        v_u > v, from about L/160: the characteristic error is not yet C dx
-        there; ``docs/method.md``). Its dx is the output grid; the default is
-        twice the characteristic one. The paper's model only.
+        averaged over one cell-crossing time first; where v_u > v its runs move h
+        by at most half a cell per sub-step); orders 0.8-2, and smaller errors
+        than "characteristic" for the same work (cells x steps x sub-steps) from
+        dx = L/40 in all the paper's cases (``docs/method.md``). Its dx is the
+        output grid; the default is twice the characteristic one. The paper's
+        model only.
         ``"upwind"``: first order, forward Euler. ``"muscl"``: MC-limited
         reconstruction of r, clipped limited slope of h, SSP-RK2; both smear a jump
         front, which costs accuracy after t1 in case (i).

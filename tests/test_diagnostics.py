@@ -145,3 +145,18 @@ def test_nearly_straight_grid_wall_is_not_taken_for_clean(problem, t_end, dx):
     assert len(D.kinks(rec_t, rec_wall)) <= 3
     walls = [e for e in sol.events if e.kind.name == "WALL_KINK"]
     assert len(walls) <= 3
+
+
+@pytest.mark.parametrize("m", [2, 4, 7, 41])
+def test_window_slopes_are_the_least_squares_lines_of_each_window(m):
+    """kinks fits all its full windows at once (_window_slopes); each slope is the
+    one _line fits to that window alone, on uneven times and a rough signal."""
+    rng = np.random.default_rng(m)
+    t = np.sort(rng.uniform(0.0, 50.0, 300))
+    y = np.cumsum(rng.normal(size=t.size))
+    s = D._window_slopes(t, y, m)
+    assert s.shape == (t.size - m + 1,)
+    want = np.array([D._line(t[i : i + m], y[i : i + m])[0] for i in range(s.size)])
+    np.testing.assert_allclose(s, want, rtol=1e-12, atol=1e-12 * np.abs(want).max())
+    # A window of one repeated time has no slope: 0, as _line gives.
+    assert D._window_slopes(np.zeros(5), np.arange(5.0), 3).tolist() == [0.0] * 3

@@ -106,6 +106,17 @@ def _line(t: np.ndarray, y: np.ndarray) -> tuple[float, float]:
     return slope, float(y.mean() - slope * tm)
 
 
+def _window_slopes(t: np.ndarray, y: np.ndarray, m: int) -> np.ndarray:
+    """Least-squares slopes of y(t) over every run of ``m`` consecutive samples (as
+    :func:`_line`, all windows at once): element i fits samples i ... i + m - 1."""
+    tw = np.lib.stride_tricks.sliding_window_view(t, m)
+    yw = np.lib.stride_tricks.sliding_window_view(y, m)
+    dt = tw - tw.mean(axis=1, keepdims=True)
+    den = np.einsum("ij,ij->i", dt, dt)
+    num = np.einsum("ij,ij->i", dt, yw - yw.mean(axis=1, keepdims=True))
+    return np.where(den > 0.0, num / np.where(den > 0.0, den, 1.0), 0.0)
+
+
 #: Slope changes below this fraction of the signal's range (times the sample
 #: spacing) are round-off: there the signal is exactly linear.
 _CLEAN = 1e-9
@@ -227,7 +238,16 @@ def kinks(
         return []
     delta = np.zeros(n)
     scale = np.zeros(n)
-    for j in range(w_end, n - w_end):
+    # Where both fits have the full w + 1 samples (all j but the shortened ends of
+    # a clean signal) they are the same least-squares lines as _line's, computed
+    # for every window at once.
+    lo, hi = max(w_end, w), min(n - w_end, n - w)
+    if hi > lo:
+        s = _window_slopes(t, y, w + 1)  # s[i]: the line through samples i ... i + w
+        sl, sr = s[lo - w : hi - w], s[lo:hi]
+        delta[lo:hi] = np.abs(sr - sl)
+        scale[lo:hi] = np.maximum(np.abs(sl), np.abs(sr))
+    for j in [*range(w_end, min(lo, n - w_end)), *range(max(hi, w_end), n - w_end)]:
         wl = min(w, j)
         wr = min(w, n - 1 - j)
         sl, _ = _line(t[j - wl : j + 1], y[j - wl : j + 1])

@@ -712,7 +712,7 @@ def solve_grid(
         wall=wall_s,
         grown=grown,
         dt_max=dt_max,
-        h_substeps=substeps(vu / v) if order == 0 else 1,
+        h_substeps=k_full if order == 0 else 1,
     )
     if _step_feet and order == 0:
         # The full steps, and t_end (a partial step on a copy if it falls inside

@@ -347,7 +347,7 @@ def render_html(
         "<h1>Evolution of a sandpile in a thick flow regime: the figures</h1>",
         "<p>Dorogovtsev and Mendes, Phys. Rev. E 61, 2909 (2000), reproduced by "
         "<code>heapflow paper</code> from the closed forms of <code>heapflow.exact"
-        "</code> (with the corrections of ERRATA.md).</p>",
+        "</code> (with the corrections of docs/errata.md).</p>",
         "<p>Parameters: "
         + ", ".join(f"{esc(k)} = {v:.6g}" for k, v in params.as_dict().items())
         + "</p>",
@@ -368,7 +368,7 @@ def render_html(
         out.append("</ul>")
     out.append("<h2>Headline numbers</h2>")
     out.append(
-        "<p>Closed form: the formulas of the paper (with ERRATA.md). Exact / grid: "
+        "<p>Closed form: the formulas of the paper (with the corrections of docs/errata.md). Exact / grid: "
         "read off runs of <code>heapflow.solve(..., method=...)</code> without "
         "using the closed forms; the last column says how (the notes below the "
         f"table). {DASH}: the solver is not available or the number cannot be "

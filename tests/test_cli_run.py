@@ -68,7 +68,7 @@ def test_run_solution_nc_round_trip_and_is_reproducible(tmp_path, path):
 
 
 @needs_grid
-def test_run_replaces_an_old_output_dir(tmp_path):
+def test_run_replaces_its_own_output_but_not_a_file_added_to_it(tmp_path, capsys):
     out = tmp_path / "run"
     args = [
         "run",
@@ -82,9 +82,13 @@ def test_run_replaces_an_old_output_dir(tmp_path):
         "output.n_eval=11",
     ]
     assert main(args) == 0
+    assert main([*args, "--set", "output.n_eval=12"]) == 0  # its own: replaced
+    assert load_config(out / "config.toml").output.n_eval == 12
     (out / "stale.txt").write_text("old")
-    assert main(args) == 0
-    assert not (out / "stale.txt").exists()
+    assert main(args) == 2  # a file heapflow did not write: refused, kept
+    assert "stale.txt" in capsys.readouterr().err
+    assert (out / "stale.txt").read_text() == "old"
+    assert load_config(out / "config.toml").output.n_eval == 12
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]
 
 
@@ -143,16 +147,17 @@ def test_run_names_an_output_parent_it_cannot_write_in(capsys):
     assert "/proc/heapflow-out" in err and "cannot write" in err
 
 
-@needs_grid
-def test_run_replaces_an_output_written_before_the_marker(tmp_path):
-    # A directory holding only names heapflow writes is heapflow's, marker or not.
+def test_run_refuses_a_directory_of_heapflow_names_without_a_manifest(tmp_path, capsys):
+    # Names heapflow writes do not make a directory heapflow's: without the
+    # manifest it may be the user's (a config.toml and a solution.nc of their own).
     out = tmp_path / "old"
     out.mkdir()
     for name in ("config.toml", "solution.nc", *FIGURE_FILES):
-        (out / name).write_text("old")
+        (out / name).write_text("mine")
     args = [*_run_args(EXAMPLES[0], str(out)), "--set", "solver.dx=0.02"]
-    assert main([*args, "--set", "output.n_eval=11"]) == 0
-    assert (out / "config.toml").read_text() != "old"
+    assert main([*args, "--set", "output.n_eval=11"]) == 2
+    assert ".heapflow-output" in capsys.readouterr().err
+    assert all(p.read_text() == "mine" for p in out.iterdir())
 
 
 def test_an_exact_refusal_says_how_to_switch_to_the_grid(tmp_path, capsys):

@@ -13,6 +13,7 @@ import sys
 from collections.abc import Sequence
 
 from ._version import __version__
+from .outputs import Terminated
 
 __all__ = ["main"]
 
@@ -435,24 +436,18 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-class _Terminated(BaseException):
-    """SIGTERM or SIGHUP: unwinds like Ctrl-C, so temporary outputs are removed."""
-
-    def __init__(self, signum: int) -> None:
-        super().__init__(signum)
-        self.signum = signum
-
-
 def _raise_terminated(signum, frame) -> None:
-    raise _Terminated(signum)
+    raise Terminated(signum)
 
 
 def _catch_termination() -> dict:
-    """Turn SIGTERM and SIGHUP into :class:`_Terminated`; returns the old handlers.
+    """Turn SIGTERM and SIGHUP into :class:`~heapflow.outputs.Terminated`.
 
-    Their default action kills the process at once, leaving the ``.OUT.tmp-*``
-    directory that ``paper`` and ``run`` build their outputs in. Raised as an
-    exception instead, the ``except BaseException`` of those commands removes it.
+    Returns the old handlers. Their default action kills the process at once,
+    leaving the ``.OUT.tmp-*`` directory that ``paper`` and ``run`` build their
+    outputs in, and a sweep without its results. Raised as an exception instead,
+    the ``except BaseException`` of those commands removes it, and a sweep writes
+    the results of its finished runs.
     Only in the main thread (``signal`` allows nothing else), and only where the
     signal is not ignored (``nohup``).
     """
@@ -476,7 +471,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     old_handlers = _catch_termination()
     try:
         return _main(parser, argv)
-    except _Terminated as exc:
+    except Terminated as exc:
         print("heapflow: terminated", file=sys.stderr)
         return 128 + exc.signum
     finally:

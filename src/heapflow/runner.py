@@ -17,6 +17,7 @@ from pathlib import Path
 
 from .config import Config, ConfigError, load_config, to_toml
 from .figures.report import module_exists
+from .outputs import check_out_dir, lock_out_dir, replace_dir
 
 __all__ = ["FIGURE_FILES", "check_method", "prepare", "run"]
 
@@ -50,8 +51,6 @@ def prepare(
     (Config, Path)
         The resolved config and the output directory.
     """
-    from .figures.bundle import check_out_dir
-
     config = load_config(config_path, overrides)
     if method is not None:
         try:
@@ -61,7 +60,10 @@ def prepare(
         config = dataclasses.replace(config, solver=solver)
     # The text itself, not Path(out): Path("") is ".", and the message would name
     # the working directory instead of the empty --out the user gave.
-    out_dir = check_out_dir(out if out is not None else f"{Path(config_path).stem}-run")
+    out_dir = check_out_dir(
+        out if out is not None else f"{Path(config_path).stem}-run",
+        protect=(config_path,),
+    )
     check_method(config.solver.method)
     return config, out_dir
 
@@ -84,27 +86,39 @@ def run(
     method : {"grid", "exact"}, optional
         Overrides ``[solver] method``.
     out : str or Path, optional
-        Output directory; default ``<config stem>-run``.
+        Output directory; default ``<config stem>-run``. It must be new, empty or an
+        unchanged output of heapflow that does not hold the config (see
+        :mod:`heapflow.outputs`); a symlink is followed.
     progress : bool
         Show a progress bar on stderr.
 
     Returns
     -------
     Path
-        The output directory.
+        The output directory (the target of a symlinked ``out``).
 
     Raises
     ------
     ValueError
-        A bad config, an unavailable method or an unusable output directory; raised
-        before anything is written.
+        A bad config, an unavailable method, an unusable output directory or one
+        another heapflow command is writing (:class:`heapflow.outputs.OutputError`);
+        raised before anything is written.
     """
+    config, out_dir = prepare(config_path, overrides, method, out)
+    with lock_out_dir(out_dir):
+        # Again, now that no other heapflow command writes there.
+        check_out_dir(out_dir, protect=(config_path,))
+        _solve_and_write(config, config_path, out_dir, progress)
+    return out_dir
+
+
+def _solve_and_write(
+    config: Config, config_path: str | Path, out_dir: Path, progress: bool
+) -> None:
     from tqdm import tqdm
 
-    from .figures.bundle import replace_dir
     from .solve import solve
 
-    config, out_dir = prepare(config_path, overrides, method, out)
     bar = tqdm(
         total=4, file=sys.stderr, disable=not progress, desc="heapflow run", leave=False
     )
@@ -149,11 +163,10 @@ def run(
         write_figures(sol, config, tmp)
         bar.update(2)
         bar.close()
-        replace_dir(tmp, out_dir)
+        replace_dir(tmp, out_dir, kind="run")
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
-    return out_dir
 
 
 def write_figures(sol, config: Config, directory: Path) -> list[Path]:

@@ -1,15 +1,15 @@
 """Everything ``heapflow paper`` writes: Figs. 1-7, two movies and ``report.html``.
 
 The files are written into a temporary directory beside the target and moved into
-place only when all of them are done, so an error leaves nothing half-written.
+place only when all of them are done, so an error leaves nothing half-written. What
+``--out`` may be is decided by :mod:`heapflow.outputs` (``MARKER``,
+``check_out_dir`` and ``replace_dir`` are re-exported from there).
 """
 
 from __future__ import annotations
 
 import io
 import json
-import os
-import re
 import shutil
 import sys
 import tempfile
@@ -18,6 +18,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from .. import exact
+from ..outputs import MARKER, check_out_dir, lock_out_dir, replace_dir
 from .data import PAPER, PaperParams
 
 __all__ = [
@@ -97,95 +98,6 @@ GRID_NOTE = (
 )
 
 
-#: Written into every directory that ``heapflow paper`` and ``heapflow run`` make. An
-#: existing ``--out`` is replaced only when it carries this file (or is empty), so a
-#: rerun refreshes its own outputs but never deletes a directory of the user's.
-MARKER = ".heapflow-output"
-
-
-#: The names ``paper`` and ``run`` write (an older output without the marker holds
-#: nothing else).
-_OUTPUT = re.compile(
-    r"fig\d+\.(png|pdf|svg)|movie_case_ii?\.(mp4|gif)|numbers\.json|report\.html"
-    r"|config\.toml|solution\.nc|(profiles|spacetime|slopes|mass)\.png"
-)
-
-
-def check_out_dir(out: str | Path) -> Path:
-    """Validate an output directory before anything is written.
-
-    It may not exist yet (its parent must then be a writable directory), or be an
-    empty directory, or be a directory that heapflow wrote before (it holds
-    :data:`MARKER`, or only the names heapflow writes); that one is replaced by the
-    new outputs. Anything else (a
-    directory with the user's own files, the working directory or one of its
-    parents) is refused: replacing it would delete those files. Raises ValueError
-    with one line.
-    """
-    if str(out).strip() == "":
-        raise ValueError(f"--out {str(out)!r}: give the name of an output directory")
-    out = Path(out)
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"--out {str(out)!r} exists and is not a directory")
-    resolved = out.resolve()
-    cwd = Path.cwd().resolve()
-    if resolved == cwd or resolved in cwd.parents:
-        raise ValueError(
-            f"--out {str(out)!r} is the working directory or one of its parents; "
-            "heapflow replaces its output directory as a whole, so give a new or "
-            "empty directory (or one heapflow wrote before)"
-        )
-    if out.is_dir() and not (out / MARKER).exists():
-        # An output of a version before the marker: only names heapflow writes.
-        entries = sorted(p.name for p in out.iterdir() if not _OUTPUT.fullmatch(p.name))
-        if entries:
-            shown = ", ".join(entries[:4]) + (", ..." if len(entries) > 4 else "")
-            raise ValueError(
-                f"--out {str(out)!r} holds files heapflow did not write ({shown}); "
-                "heapflow replaces its output directory as a whole, so give a new "
-                "or empty directory (or one heapflow wrote before)"
-            )
-    parent = resolved.parent
-    if not parent.is_dir():
-        raise ValueError(
-            f"--out {str(out)!r}: the parent {str(parent)!r} is not a directory"
-        )
-    # os.access says yes to root on read-only and virtual file systems (/proc,
-    # /sys): make (and remove) the temporary directory the outputs will be built in.
-    try:
-        probe = tempfile.mkdtemp(prefix=f".{resolved.name}.probe-", dir=parent)
-        os.rmdir(probe)
-    except OSError as exc:
-        raise ValueError(
-            f"--out {str(out)!r}: cannot write in {str(parent)!r} "
-            f"({exc.strerror or exc})"
-        ) from None
-    return out
-
-
-def replace_dir(tmp: Path, out: Path) -> None:
-    """Move the finished ``tmp`` to ``out``, replacing an older ``out``.
-
-    ``out`` has passed :func:`check_out_dir`: it is new, empty, or heapflow's own.
-    """
-    (tmp / MARKER).write_text(
-        "Written by heapflow. heapflow replaces this directory on a rerun with the "
-        "same --out.\n",
-        "utf-8",
-    )
-    # mkdtemp makes the directory private (0o700); give it the usual permissions.
-    umask = os.umask(0)
-    os.umask(umask)
-    tmp.chmod(0o777 & ~umask)
-    old = None
-    if out.exists():
-        old = out.with_name(f".{out.name}.old-{os.getpid()}")
-        out.rename(old)
-    tmp.rename(out)
-    if old is not None:
-        shutil.rmtree(old, ignore_errors=True)
-
-
 def _progress(total: int, enabled: bool):
     from tqdm import tqdm
 
@@ -213,7 +125,9 @@ def write_paper(
     Parameters
     ----------
     out : str or Path
-        Target directory; created, or replaced when everything is done.
+        Target directory; created, or replaced when everything is done. It must be
+        new, empty or an unchanged output of heapflow (see :mod:`heapflow.outputs`);
+        a symlink is followed.
     formats : sequence of {"png", "pdf", "svg"}
         File formats of the figures.
     params : PaperParams
@@ -228,7 +142,14 @@ def write_paper(
     Returns
     -------
     Path
-        ``out``.
+        ``out`` (the target of a symlinked ``out``).
+
+    Raises
+    ------
+    ValueError
+        Bad formats, or an ``out`` heapflow may not replace
+        (:class:`heapflow.outputs.OutputError`: another command writing there
+        included); raised before anything is written.
     """
     # Each format once, in the order given ("png,png" is one set of PNGs).
     formats = list(dict.fromkeys(f.strip().lower() for f in formats if f.strip()))
@@ -238,6 +159,21 @@ def write_paper(
             f"--format {','.join(formats) or '(empty)'}: allowed: " + ",".join(FORMATS)
         )
     out = check_out_dir(out)
+    with lock_out_dir(out):
+        # Again, now that no other heapflow command writes there.
+        check_out_dir(out)
+        _write_paper(out, formats, params, progress, solvers, movies)
+    return out
+
+
+def _write_paper(
+    out: Path,
+    formats: list[str],
+    params: PaperParams,
+    progress: bool,
+    solvers: bool,
+    movies: bool,
+) -> None:
     from .movies import movie_suffix, write_movie
     from .paper import FIGURES, OVERLAYS
     from .report import (
@@ -328,11 +264,10 @@ def write_paper(
         )
         bar.update()
         bar.close()
-        replace_dir(tmp, out)
+        replace_dir(tmp, out, kind="paper")
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
-    return out
 
 
 def _measure_solvers(params, methods, bar):

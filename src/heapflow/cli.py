@@ -383,7 +383,17 @@ def _add_sweep(sub) -> None:
         metavar="N",
         help="local worker processes (1: serial)",
     )
-    p.add_argument("--out", help="output directory (default: <sweep stem>-sweep)")
+    p.add_argument(
+        "--out",
+        help="output directory (default: <sweep stem>-sweep): new, empty, or one "
+        "a sweep wrote",
+    )
+    p.add_argument(
+        "--yes",
+        action="store_true",
+        help="run a sweep of any size (without it, more runs than [sweep] max_runs, "
+        "default 10000, are refused)",
+    )
     p.add_argument("--csv", action="store_true", help="also write results.csv")
     p.add_argument(
         "--retry-failed", action="store_true", help="recompute runs recorded as failed"
@@ -408,9 +418,20 @@ def _run_sweep(args) -> int:
         csv=args.csv,
         progress=not args.no_progress,
         retry_failed=args.retry_failed,
+        yes=args.yes,
     )
     print(f"heapflow sweep: {result.summary()}")
-    return 0 if result.complete else 1
+    if result.failed or result.missing:
+        # Exit code 1: a script running sweeps must see that some runs gave nothing.
+        errors = result.table.loc[result.table["status"] != "ok", "error"]
+        first = errors.iloc[0] if len(errors) else ""
+        print(
+            f"heapflow sweep: {result.failed} runs failed and {result.missing} are "
+            f"missing (the status and error columns of the table); first: {first}",
+            file=sys.stderr,
+        )
+        return 1
+    return 0
 
 
 # ------------------------------------------------------------------------- main

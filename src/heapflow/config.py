@@ -47,20 +47,24 @@ from .params import (
 
 __all__ = [
     "CASES",
+    "MAX_CONFIG_BYTES",
     "MAX_N_EVAL",
     "Config",
     "ConfigError",
     "OutputSpec",
+    "OverrideError",
     "SolverSpec",
     "apply_overrides",
     "check_field",
     "config_fields",
     "default_config",
     "default_config_text",
+    "float_value",
     "from_dict",
     "load_config",
     "loads_config",
     "parse_override",
+    "read_config_text",
     "set_field",
     "to_dict",
     "to_toml",
@@ -71,10 +75,16 @@ METHODS = ("grid", "exact")
 SCHEMES = ("characteristic", "richardson", "upwind", "muscl")
 #: Most output times a run may keep (``[output] n_eval``).
 MAX_N_EVAL = 100_000
+#: Largest config or sweep file read [bytes] (1 MiB); a config is a few hundred.
+MAX_CONFIG_BYTES = 1 << 20
 
 
 class ConfigError(ValueError):
     """A bad configuration: the message is one line that names the key."""
+
+
+class OverrideError(ConfigError):
+    """A bad ``--set`` override: the message names the override, not the file."""
 
 
 # ------------------------------------------------------------------- solver, output
@@ -281,13 +291,40 @@ TABLES = ("material", "inflow", "initial", "solver", "output", "model")
 _REQUIRED = ("material", "inflow", "initial", "output")
 
 
+def _int_text(value: int) -> str:
+    """A short text of a huge integer (its repr can run to thousands of digits)."""
+    try:
+        digits = len(str(abs(value)))
+    except ValueError:  # beyond sys.get_int_max_str_digits()
+        return "an integer of more than 4300 digits"
+    return f"an integer of {digits} digits"
+
+
+def float_value(name: str, value: int | float) -> float:
+    """``value`` (an int or a float) as a float.
+
+    Raises
+    ------
+    ConfigError
+        Naming ``name``, for an integer beyond the float range (about 1.8e308),
+        where ``float()`` raises OverflowError.
+    """
+    try:
+        return float(value)
+    except OverflowError:
+        raise ConfigError(
+            f"{name} = {_int_text(value)} is too large for a number (the largest is "
+            "about 1.8e308)"
+        ) from None
+
+
 def _check_type(where: str, key: str, value: Any, kind: str) -> Any:
     """Convert ``value`` to ``kind`` or raise a ConfigError naming ``where.key``."""
     name = f"[{where}] {key}"
     if kind in ("float", "float?"):
         if not _is_num(value):
             raise ConfigError(f"{name} = {value!r} must be a number")
-        return float(value)
+        return float_value(name, value)
     if kind == "int":
         if isinstance(value, bool) or not isinstance(value, int):
             raise ConfigError(f"{name} = {value!r} must be an integer")
@@ -299,7 +336,7 @@ def _check_type(where: str, key: str, value: Any, kind: str) -> Any:
     if kind == "floats":
         if not isinstance(value, list) or not all(_is_num(v) for v in value):
             raise ConfigError(f"{name} = {value!r} must be a list of numbers")
-        return tuple(float(v) for v in value)
+        return tuple(float_value(f"{name}[{i}]", v) for i, v in enumerate(value))
     raise AssertionError(kind)  # pragma: no cover - internal table
 
 
@@ -433,16 +470,16 @@ def parse_override(text: str) -> tuple[str, str, Any]:
         If the text is not of that form or the value is not valid TOML.
     """
     if "=" not in text:
-        raise ConfigError(f"--set {text!r}: expected section.key=value")
+        raise OverrideError(f"--set {text!r}: expected section.key=value")
     lhs, rhs = text.split("=", 1)
     match = _KEY.match(lhs.strip())
     if match is None:
-        raise ConfigError(
+        raise OverrideError(
             f"--set {text!r}: the left side must be section.key, e.g. material.v"
         )
     rhs = rhs.strip()
     if not rhs:
-        raise ConfigError(f"--set {text!r}: the value is empty")
+        raise OverrideError(f"--set {text!r}: the value is empty")
     try:
         value = tomllib.loads(f"value = {rhs}")["value"]
     except tomllib.TOMLDecodeError:
@@ -450,7 +487,7 @@ def parse_override(text: str) -> tuple[str, str, Any]:
         if _BARE.match(rhs) and rhs not in ("true", "false", "inf", "nan"):
             value = rhs
         else:
-            raise ConfigError(
+            raise OverrideError(
                 f"--set {text!r}: the value {rhs!r} is not valid TOML"
             ) from None
     return match.group(1), match.group(2), value
@@ -462,7 +499,7 @@ def apply_overrides(data: Mapping[str, Any], overrides: Sequence[str]) -> dict:
     for text in overrides:
         section, key, value = parse_override(text)
         if section not in TABLES:
-            raise ConfigError(
+            raise OverrideError(
                 f"--set {text!r}: unknown table [{section}]; valid tables: "
                 + ", ".join(TABLES)
             )
@@ -524,35 +561,107 @@ def set_field(data: Mapping[str, Any], path: str, value: Any) -> dict:
 
 
 def loads_config(text: str, overrides: Sequence[str] = ()) -> Config:
-    """Parse TOML text, apply overrides, validate."""
+    """Parse TOML text, apply overrides, validate.
+
+    Raises
+    ------
+    ConfigError
+        A bad document; :class:`OverrideError` (a ConfigError) when the document is
+        valid and the overrides make it invalid: the message then names them.
+    """
+    data = _parse_toml(text)
+    if not overrides:
+        return from_dict(data)
+    merged = apply_overrides(data, overrides)
+    _check_override_types(merged, overrides)
     try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
+        return from_dict(merged)
+    except ConfigError as exc:
+        try:
+            from_dict(data)
+        except ConfigError:
+            raise exc from None  # the document is at fault too: say it as it is
+        raise OverrideError(f"{_blame(overrides, str(exc))}: {exc}") from None
+
+
+def _parse_toml(text: str) -> dict[str, Any]:
+    try:
+        return tomllib.loads(text)
+    except ValueError as exc:  # TOMLDecodeError, or an integer of > 4300 digits
         raise ConfigError(f"not valid TOML: {exc}") from None
-    return from_dict(apply_overrides(data, overrides))
+
+
+def _check_override_types(data: Mapping[str, Any], overrides: Sequence[str]) -> None:
+    """Each override's value against the type of its field (in the document with
+    every override applied: one may change ``kind``)."""
+    fields = config_fields(data)
+    for text in overrides:
+        section, key, value = parse_override(text)
+        kind = fields.get(f"{section}.{key}")
+        if kind is None:
+            continue  # an unknown key: from_dict names it, and _blame the override
+        try:
+            _check_type(section, key, value, kind)
+        except ConfigError as exc:
+            raise OverrideError(f"--set {text!r}: {exc}") from None
+
+
+def _blame(overrides: Sequence[str], message: str) -> str:
+    """``--set ...`` naming the overrides a message of from_dict is about."""
+    parsed = [(text, *parse_override(text)[:2]) for text in overrides]
+    named = [t for t, sec, key in parsed if f"[{sec}]" in message and key in message]
+    named = named or [t for t, sec, _ in parsed if f"[{sec}]" in message]
+    named = named or list(overrides)
+    return "--set " + ", --set ".join(repr(t) for t in named)
+
+
+def read_config_text(path: str | Path) -> str:
+    """The text of a config or sweep file: UTF-8, at most :data:`MAX_CONFIG_BYTES`.
+
+    At most that many bytes (plus one) are read, so a device or a huge file is
+    refused at once. A UTF-8 byte-order mark at the start is dropped.
+
+    Raises
+    ------
+    ConfigError
+        If the file cannot be read, is larger, or is not UTF-8 (naming the file).
+    """
+    path = Path(path)
+    try:
+        with open(path, "rb") as fh:
+            data = fh.read(MAX_CONFIG_BYTES + 1)
+    except OSError as exc:
+        raise ConfigError(f"cannot read {str(path)!r}: {exc.strerror or exc}") from None
+    if len(data) > MAX_CONFIG_BYTES:
+        raise ConfigError(
+            f"cannot read {str(path)!r}: larger than {MAX_CONFIG_BYTES // 1024} KiB; "
+            "a config file is a short TOML text"
+        )
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(
+            f"cannot read {str(path)!r}: byte {data[exc.start]:#04x} at offset "
+            f"{exc.start} is not UTF-8; a config file must be UTF-8 TOML text"
+        ) from None
+    return text.removeprefix("\ufeff")
 
 
 def load_config(path: str | Path, overrides: Sequence[str] = ()) -> Config:
-    """Read, override and validate a config file.
+    """Read, override and validate a config file (see :func:`read_config_text`).
 
     Raises
     ------
     ConfigError
         If the file cannot be read or the config is invalid (the message names the
-        file and the key).
+        file and the key, or the ``--set`` override at fault).
     """
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ConfigError(f"cannot read {str(path)!r}: {exc.strerror}") from None
-    except UnicodeDecodeError as exc:
-        raise ConfigError(
-            f"cannot read {str(path)!r}: byte {exc.object[exc.start]:#04x} at offset "
-            f"{exc.start} is not UTF-8; a config file must be UTF-8 TOML text"
-        ) from None
+    text = read_config_text(path)
     try:
         return loads_config(text, overrides)
+    except OverrideError:
+        raise
     except ConfigError as exc:
         raise ConfigError(f"{path.name}: {exc}") from None
 

@@ -489,7 +489,9 @@ def lock_sweep_dir(folder: str | Path) -> contextlib.AbstractContextManager[None
 def _sweep_problem(folder: Path) -> str | None:
     """Why the existing folder ``folder`` is not a sweep folder of heapflow's, or
     None."""
-    entries = _entries(folder)
+    # The lock is heapflow's (a sweep that holds it, or one killed before it could
+    # remove it) whether or not there is a manifest yet.
+    entries = [e for e in _entries(folder) if e.name != LOCK]
     if not entries:
         return None
     reason, manifest = _unowned(folder, entries, ("sweep",))

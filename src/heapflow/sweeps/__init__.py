@@ -9,6 +9,12 @@ into its output folder::
     results.parquet      the tidy table, one row per run (results.csv on request)
     results.nc           for a Cartesian sweep: one dimension per varied field
     sweep.toml           the sweep file, as given (heapflow sweep only)
+    .heapflow-output     the manifest: the result files and sweep.toml heapflow
+                         wrote, with their sizes and hashes
+
+The folder may be new, empty or one a sweep wrote, holding nothing else; the result
+files and sweep.toml are replaced only while they are the ones heapflow recorded
+(:mod:`heapflow.outputs`), and a second sweep on the same folder refuses at once.
 
 Runs are keyed by the hash of their resolved config: running the same sweep again
 computes only what is missing, which makes an interrupted sweep resumable.
@@ -21,19 +27,31 @@ inside functions only, so ``import heapflow`` stays light.
 
 from __future__ import annotations
 
-import os
+import contextlib
 import shutil
 import sys
 import tempfile
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from ..config import read_config_text
+from ..outputs import (
+    LOCK,
+    MARKER,
+    OutputError,
+    Terminated,
+    check_sweep_dir,
+    lock_sweep_dir,
+    start_sweep_dir,
+    write_recorded_text,
+)
 from .metrics import METRICS, Metric, MetricSpec
-from .spec import Run, SweepError, SweepSpec, load_sweep, make_spec
+from .spec import MAX_RUNS, Run, SweepError, SweepSpec, load_sweep, make_spec
 
 __all__ = [
+    "MAX_RUNS",
     "METRICS",
     "Metric",
     "MetricSpec",
@@ -115,55 +133,60 @@ def _check_libraries() -> None:
         )
 
 
-def _check_out(out: Any) -> Path:
-    """The output folder, checked for use; nothing is left behind by the check.
-
-    An existing folder is fine (its finished runs are reused); otherwise its parent
-    must exist. ``os.access`` is not enough: it says yes to root everywhere, /proc
-    included, and knows nothing of read-only mounts. So a folder is made and
-    removed where the sweep will write, and the OS's refusal is the error.
-    """
-    if not isinstance(out, str | os.PathLike):
-        raise SweepError(f"--out {out!r}: a folder path (str or Path) is required")
-    if not str(os.fspath(out)).strip():
-        # Path("") is ".": the files would land in the working directory.
-        raise SweepError(f"--out {str(out)!r}: an empty path; give a folder name")
-    path = Path(out)
-    if path.exists() and not path.is_dir():
-        raise SweepError(f"--out {str(out)!r} exists and is not a directory")
-    where = path if path.is_dir() else path.absolute().parent
-    if not where.is_dir():
-        raise SweepError(f"--out {str(out)!r}: the parent {str(where)!r} is missing")
-    try:
-        os.rmdir(tempfile.mkdtemp(prefix=".heapflow-check-", dir=where))
-    except OSError as exc:
-        reason = exc.strerror or type(exc).__name__
-        raise SweepError(
-            f"--out {str(out)!r}: cannot create a folder in {str(where)!r} ({reason})"
-        ) from None
-    return path
-
-
 def _prepare(folder: Path, keep_fields: bool, sweep_text: str | None) -> None:
-    """Create the output folder's layout; a refusal of the OS is a one-line
-    SweepError, and a folder made here is removed again then."""
-    from .execute import _atomic_write_text
-
-    made = not folder.exists()
+    """Give the (locked) output folder its manifest and layout, and write
+    ``sweep.toml``. A refusal of the OS is a one-line SweepError."""
     try:
-        (folder / "runs").mkdir(parents=True, exist_ok=True)
+        start_sweep_dir(folder)
+        (folder / "runs").mkdir(exist_ok=True)
         if keep_fields:
             (folder / "fields").mkdir(exist_ok=True)
         if sweep_text is not None:
-            _atomic_write_text(folder / "sweep.toml", sweep_text)
+            write_recorded_text(folder, "sweep.toml", sweep_text)
     except OSError as exc:
-        if made:
-            shutil.rmtree(folder, ignore_errors=True)
         reason = exc.strerror or type(exc).__name__
         where = exc.filename or folder
         raise SweepError(
             f"--out {str(folder)!r}: cannot write {str(where)!r} ({reason})"
         ) from None
+
+
+@contextlib.contextmanager
+def _claimed(folder: Path) -> Iterator[None]:
+    """Create ``folder`` if needed and hold its lock; a folder made here is removed
+    again if the sweep stops before anything was written into it."""
+    made = not folder.exists()
+    try:
+        folder.mkdir(exist_ok=True)
+    except OSError as exc:
+        reason = exc.strerror or type(exc).__name__
+        raise SweepError(
+            f"--out {str(folder)!r}: cannot create it ({reason})"
+        ) from None
+    try:
+        with lock_sweep_dir(folder):
+            try:
+                yield
+            finally:
+                if made:
+                    _remove_if_unused(folder)
+    finally:
+        if made:
+            # Empty only (os.rmdir refuses anything else): after a refused lock
+            # the folder holds the lock of the command that has it.
+            with contextlib.suppress(OSError):
+                folder.rmdir()
+
+
+def _remove_if_unused(folder: Path) -> None:
+    """Remove what a sweep that stopped before its first write put into the folder
+    it made: the empty subfolders and the manifest (the lock goes on release)."""
+    for sub in ("runs", "fields"):
+        with contextlib.suppress(OSError):
+            (folder / sub).rmdir()
+    with contextlib.suppress(OSError):
+        if {p.name for p in folder.iterdir()} == {MARKER, LOCK}:
+            (folder / MARKER).unlink()
 
 
 def _done(
@@ -200,113 +223,133 @@ def run_spec(
     ------
     SweepError
         Before anything runs: an output folder that cannot be created (or an
-        empty name), a malformed or unreachable scheduler, missing libraries.
-    KeyboardInterrupt
-        After Ctrl-C, once the pending work is cancelled and the results of the
-        finished runs are written.
+        empty name), one heapflow may not write into or another command is writing
+        (see :mod:`heapflow.outputs`), a malformed or unreachable scheduler,
+        missing libraries.
+    KeyboardInterrupt, heapflow.outputs.Terminated
+        After Ctrl-C (or SIGTERM/SIGHUP under ``heapflow sweep``), once the pending
+        work is cancelled and the results of the finished runs are written.
     """
+    _check_libraries()
+    if spec.keep_fields and out is None:
+        raise SweepError("keep_fields = true needs an output folder (out=...)")
+    if out is None:
+        folder = Path(tempfile.mkdtemp(prefix="heapflow-sweep-"))
+        try:
+            with lock_sweep_dir(folder):
+                result = _run_in(
+                    spec, folder, None, scheduler, workers, csv, progress,
+                    retry_failed, on_result, sweep_text,
+                )  # fmt: skip
+        finally:
+            shutil.rmtree(folder, ignore_errors=True)
+        return result
+    try:
+        folder = check_sweep_dir(out)
+        with _claimed(folder):
+            return _run_in(
+                spec, folder, folder, scheduler, workers, csv, progress,
+                retry_failed, on_result, sweep_text,
+            )  # fmt: skip
+    except OutputError as exc:
+        raise SweepError(str(exc)) from None
+
+
+def _run_in(
+    spec, folder, shown, scheduler, workers, csv, progress, retry_failed, on_result,
+    sweep_text,
+) -> SweepResult:  # fmt: skip
+    """The sweep, in the locked ``folder`` (``shown``: the folder to report, None
+    for a temporary one)."""
     from tqdm import tqdm
 
     from . import execute, results
 
-    _check_libraries()
-    if spec.keep_fields and out is None:
-        raise SweepError("keep_fields = true needs an output folder (out=...)")
-    if out is not None:
-        folder = _check_out(out)
-        temporary = False
-    else:
-        folder = Path(tempfile.mkdtemp(prefix="heapflow-sweep-"))
-        temporary = True
     note = execute.stderr_note if progress else (lambda text: None)
+    old = execute.read_records(folder)
+    records = {
+        r.hash: old[r.hash]
+        for r in spec.runs_resolved
+        if _done(old.get(r.hash), spec, folder, r, retry_failed)
+    }
+    todo = [r for r in spec.runs_resolved if r.hash not in records]
+    reused = len(records)
+    executor = execute.open_executor(scheduler, workers, on_note=note) if todo else None
+    computed = failed_now = 0
+    interrupted: BaseException | None = None
     try:
-        old = execute.read_records(folder)
-        records = {
-            r.hash: old[r.hash]
-            for r in spec.runs_resolved
-            if _done(old.get(r.hash), spec, folder, r, retry_failed)
-        }
-        todo = [r for r in spec.runs_resolved if r.hash not in records]
-        reused = len(records)
-        executor = (
-            execute.open_executor(scheduler, workers, on_note=note) if todo else None
-        )
-        computed = failed_now = 0
-        interrupted = False
-        try:
-            _prepare(folder, spec.keep_fields, sweep_text)
-            if executor is not None:
-                where = executor.description
-                note(
-                    f"{len(spec)} runs, {reused} already done, {len(todo)} to "
-                    f"compute {where}"
-                )
-                if executor.dashboard:
-                    note(f"Dask dashboard: {executor.dashboard}")
-                bar = tqdm(
-                    total=len(todo),
-                    desc="heapflow sweep",
-                    unit="run",
-                    file=sys.stderr,
-                    disable=not progress,
-                    dynamic_ncols=True,
-                )
-                lost: dict[str, str] = {}
-                try:
-                    stream = executor.results(todo, spec.metrics, spec.keep_fields)
-                    for run, record, fields, error in stream:
-                        if error is not None:
-                            lost[run.hash] = error
-                        else:
-                            full = {**record, "metrics_key": spec.metrics_key}
-                            execute.write_record(folder, run, full, fields)
-                            records[run.hash] = {"hash": run.hash, **full}
-                            computed += 1
-                            failed_now += record["status"] == "failed"
-                            if on_result is not None:
-                                on_result(run, records[run.hash])
-                        bar.set_postfix(
-                            failed=failed_now,
-                            lost=len(lost),
-                            left=len(todo) - computed - len(lost),
-                            refresh=False,
-                        )
-                        bar.update()
-                except KeyboardInterrupt:
-                    interrupted = True
-                    executor.cancel()
-                finally:
-                    bar.close()
-                for key, error in lost.items():
-                    records[key] = {"status": "missing", "error": error}
-        finally:
-            if executor is not None:
-                executor.close()
-        table = results.to_table(spec, records)
-        files = tuple(results.write_results(folder, spec, table, csv=csv))
-        dataset = None
-        if spec.cartesian:
-            dataset = results.to_dataset(spec, table)
-        counts = table["status"].value_counts()
-        result = SweepResult(
-            table=table,
-            dataset=dataset,
-            out=None if temporary else folder,
-            computed=computed,
-            reused=reused,
-            failed=int(counts.get("failed", 0)),
-            missing=int(counts.get("missing", 0)),
-            files=() if temporary else files,
-        )
+        _prepare(folder, spec.keep_fields, sweep_text)
+        if executor is not None:
+            where = executor.description
+            note(
+                f"{len(spec)} runs, {reused} already done, {len(todo)} to "
+                f"compute {where}"
+            )
+            if executor.dashboard:
+                note(f"Dask dashboard: {executor.dashboard}")
+            bar = tqdm(
+                total=len(todo),
+                desc="heapflow sweep",
+                unit="run",
+                file=sys.stderr,
+                disable=not progress,
+                dynamic_ncols=True,
+            )
+            lost: dict[str, str] = {}
+            try:
+                stream = executor.results(todo, spec.metrics, spec.keep_fields)
+                for run, record, fields, error in stream:
+                    if error is not None:
+                        lost[run.hash] = error
+                    else:
+                        full = {**record, "metrics_key": spec.metrics_key}
+                        execute.write_record(folder, run, full, fields)
+                        records[run.hash] = {"hash": run.hash, **full}
+                        computed += 1
+                        failed_now += record["status"] == "failed"
+                        if on_result is not None:
+                            on_result(run, records[run.hash])
+                    bar.set_postfix(
+                        failed=failed_now,
+                        lost=len(lost),
+                        left=len(todo) - computed - len(lost),
+                        refresh=False,
+                    )
+                    bar.update()
+            except (KeyboardInterrupt, Terminated) as exc:
+                # SIGTERM as Ctrl-C: the finished runs' results are written below.
+                interrupted = exc
+                executor.cancel()
+            finally:
+                bar.close()
+            for key, error in lost.items():
+                records[key] = {"status": "missing", "error": error}
     finally:
-        if temporary:
-            shutil.rmtree(folder, ignore_errors=True)
-    if interrupted:
+        if executor is not None:
+            executor.close()
+    table = results.to_table(spec, records)
+    files = tuple(results.write_results(folder, spec, table, csv=csv))
+    dataset = None
+    if spec.cartesian:
+        dataset = results.to_dataset(spec, table)
+    counts = table["status"].value_counts()
+    result = SweepResult(
+        table=table,
+        dataset=dataset,
+        out=shown,
+        computed=computed,
+        reused=reused,
+        failed=int(counts.get("failed", 0)),
+        missing=int(counts.get("missing", 0)),
+        files=() if shown is None else files,
+    )
+    if interrupted is not None:
+        how = "terminated" if isinstance(interrupted, Terminated) else "interrupted"
         execute.stderr_note(
-            f"interrupted: {computed} runs computed now, {result.missing} missing; "
+            f"{how}: {computed} runs computed now, {result.missing} missing; "
             "run the same sweep again to resume"
         )
-        raise KeyboardInterrupt
+        raise interrupted
     return result
 
 
@@ -325,6 +368,7 @@ def sweep(
     progress: bool = False,
     retry_failed: bool = False,
     on_result: Callable[[Run, Mapping[str, Any]], None] | None = None,
+    max_runs: int | None = MAX_RUNS,
 ) -> SweepResult:
     """Run a parameter sweep: every combination of values, one row of metrics each.
 
@@ -351,8 +395,10 @@ def sweep(
     keep_fields : bool
         Keep r and h of every run as ``fields/<hash>.nc`` (needs ``out``).
     out : str or Path, optional
-        Output folder; finished runs there are reused. Default: a temporary folder,
-        deleted afterwards (nothing is resumable then).
+        Output folder; finished runs there are reused. It must be new, empty or a
+        folder a sweep wrote, holding only what the sweep writes (see
+        :mod:`heapflow.outputs`); not the working directory or one of its parents.
+        Default: a temporary folder, deleted afterwards (nothing is resumable then).
     scheduler : str, optional
         Address of a running Dask scheduler, ``tcp://host:port`` (or ``tls://``,
         ``ws://``, ``wss://``, ``ucx://``, ``inproc://``).
@@ -367,6 +413,10 @@ def sweep(
         Recompute runs recorded as failed (they are reused by default).
     on_result : callable, optional
         ``on_result(run, record)`` after each run is recorded.
+    max_runs : int or None
+        Most runs allowed, default :data:`~heapflow.sweeps.spec.MAX_RUNS` (10000);
+        None: no bound. A larger sweep is refused at once, before its runs are
+        built.
 
     Returns
     -------
@@ -387,7 +437,15 @@ def sweep(
     ...     ["exact"]}, ["layer_period"], workers=1)  # doctest: +SKIP
     >>> res.table[["inflow.r0", "layer_period"]]  # doctest: +SKIP
     """
-    spec = make_spec(base, vary, metrics, runs=runs, mode=mode, keep_fields=keep_fields)
+    spec = make_spec(
+        base,
+        vary,
+        metrics,
+        runs=runs,
+        mode=mode,
+        keep_fields=keep_fields,
+        max_runs=max_runs,
+    )
     return run_spec(
         spec,
         out,
@@ -409,6 +467,7 @@ def run_sweep_file(
     csv: bool = False,
     progress: bool = True,
     retry_failed: bool = False,
+    yes: bool = False,
 ) -> SweepResult:
     """``heapflow sweep``: validate a sweep file, run it, write its results.
 
@@ -418,12 +477,15 @@ def run_sweep_file(
         The sweep file (a run config plus a ``[sweep]`` table).
     out : str or Path, optional
         Output folder; default ``<file stem>-sweep``.
+    yes : bool
+        Run a sweep of any size (``--yes``); otherwise more runs than ``[sweep]
+        max_runs`` (default :data:`~heapflow.sweeps.spec.MAX_RUNS`) are refused.
 
     Other parameters are those of :func:`sweep`.
     """
     path = Path(path)
-    spec = load_sweep(path)
-    text = path.read_text(encoding="utf-8")
+    spec = load_sweep(path, unlimited=yes)
+    text = read_config_text(path)
     # Not Path(out): Path("") is "." and would hide an empty --out from run_spec.
     folder = out if out is not None else f"{path.stem}-sweep"
     return run_spec(

@@ -25,6 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from .._version import __version__
+from ..outputs import atomic_write_text
 from .metrics import MetricSpec, sample_times
 from .spec import Run, SweepError
 
@@ -118,19 +119,6 @@ def _error_text(where: str, exc: BaseException) -> str:
 # ---------------------------------------------------------------------- records
 
 
-def _atomic_write_text(path: Path, text: str) -> None:
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}-{uuid.uuid4().hex[:8]}")
-    try:
-        with open(tmp, "w", encoding="utf-8") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
-
-
 def write_record(out: Path, run: Run, record: Mapping[str, Any], fields=None) -> None:
     """Write a finished run: its fields first (if any), then its record, so the
     presence of ``runs/<hash>.json`` means the run is complete."""
@@ -144,7 +132,7 @@ def write_record(out: Path, run: Run, record: Mapping[str, Any], fields=None) ->
             if tmp.exists():
                 tmp.unlink()
     full = {"hash": run.hash, "config": run.toml, **record}
-    _atomic_write_text(out / "runs" / f"{run.hash}.json", json.dumps(full, indent=1))
+    atomic_write_text(out / "runs" / f"{run.hash}.json", json.dumps(full, indent=1))
 
 
 def read_records(out: Path) -> dict[str, dict[str, Any]]:
@@ -353,7 +341,8 @@ def open_executor(
         Address of a running Dask scheduler, e.g. ``tcp://10.0.0.5:8786``.
     workers : int, optional
         Worker processes of the LocalCluster; default: the cores of this machine.
-        1 (or Dask not installed) gives the serial path.
+        1 (or Dask not installed) gives the serial path; more than 1 without Dask
+        prints a note on stderr.
     connect_timeout : float
         Seconds to wait for ``scheduler`` [s].
 
@@ -393,7 +382,12 @@ def open_executor(
     if n == 1:
         return Executor()
     if not dask_available():
-        note("dask.distributed is not installed; running serially")
+        text = "dask.distributed is not installed; running serially"
+        if workers is not None:
+            # Asked for by name: said even without progress output.
+            stderr_note(f"--workers {workers}: {text} (pip install 'heapflow[sweep]')")
+        else:
+            note(text)
         return Executor()
     return _local_cluster(n)
 

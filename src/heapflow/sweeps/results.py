@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from .._version import __version__
+from ..outputs import replace_recorded
 from .metrics import METRICS, metric_columns
 from .spec import SweepSpec
 
@@ -152,18 +153,21 @@ def to_dataset(spec: SweepSpec, table):
     return xr.Dataset(data, coords=coords, attrs=attrs)
 
 
-def _replace(tmp: Path, target: Path) -> None:
-    os.replace(tmp, target)
-
-
 def write_results(out: Path, spec: SweepSpec, table, csv: bool = False) -> list[Path]:
     """Write ``results.parquet`` (and ``results.csv``, and for a Cartesian sweep
-    ``results.nc``) into ``out``; each through a temporary file and a rename.
+    ``results.nc``) into ``out``; each through a temporary file and a rename,
+    recorded in the folder's manifest (:func:`heapflow.outputs.replace_recorded`).
 
     Returns
     -------
     list of Path
         The files written.
+
+    Raises
+    ------
+    heapflow.outputs.OutputError
+        If a result file there is not the one heapflow recorded (it is left as it
+        is).
     """
     written = []
     tag = f"{os.getpid()}-{uuid.uuid4().hex[:8]}"
@@ -178,7 +182,7 @@ def write_results(out: Path, spec: SweepSpec, table, csv: bool = False) -> list[
         tmp = out / f".{name}.tmp-{tag}"
         try:
             write(tmp)
-            _replace(tmp, target)
+            replace_recorded(out, tmp, name)
         finally:
             if tmp.exists():
                 tmp.unlink()

@@ -7,6 +7,7 @@ A sweep file is an ordinary run config (the tables of :mod:`heapflow.config`) pl
     mode = "product"            # or "zip": the vary lists side by side
     metrics = ["layer_period", { name = "front_at", times = [1.0, 2.0] }]
     keep_fields = false         # true: one NetCDF file of r, h per run
+    max_runs = 10000            # optional: refuse more runs than this (MAX_RUNS)
 
     [sweep.vary]                # dotted config paths -> lists of values
     "material.v_u" = [0.5, 1.0, 2.0]
@@ -15,7 +16,9 @@ A sweep file is an ordinary run config (the tables of :mod:`heapflow.config`) pl
     [[sweep.runs]]              # optional explicit runs, each crossed with vary
     "material.theta_f" = 0.4
 
-Everything is validated here, before anything runs: unknown fields (named, with the
+Everything is validated here, before anything runs: the number of runs first (more
+than ``max_runs``, by default :data:`MAX_RUNS`, is refused before any run's config
+is built), then unknown fields (named, with the
 valid ones listed), empty value lists, values of the wrong type, unknown metrics and
 every resolved config. Each run is identified by the hash of its resolved config.
 No pandas, xarray or dask here.
@@ -27,7 +30,7 @@ import hashlib
 import itertools
 import math
 import tomllib
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence, Sized
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -37,17 +40,32 @@ from ..config import (
     ConfigError,
     check_field,
     config_fields,
+    float_value,
     from_dict,
+    read_config_text,
     to_dict,
     to_toml,
 )
 from ..params import Problem
 from .metrics import METRICS, MetricSpec
 
-__all__ = ["MODES", "Run", "SweepError", "SweepSpec", "load_sweep", "make_spec"]
+__all__ = [
+    "MAX_RUNS",
+    "MODES",
+    "Run",
+    "SweepError",
+    "SweepSpec",
+    "load_sweep",
+    "make_spec",
+]
 
 MODES = ("product", "zip")
-_SWEEP_KEYS = ("vary", "runs", "mode", "metrics", "keep_fields")
+#: Most runs a sweep may have unless its ``max_runs`` (``[sweep] max_runs``,
+#: ``heapflow.sweep(max_runs=...)``) raises the bound or ``heapflow sweep --yes``
+#: lifts it: each run is a config in memory and a solve, and a product of a few long
+#: lists reaches millions without looking it.
+MAX_RUNS = 10_000
+_SWEEP_KEYS = ("vary", "runs", "mode", "metrics", "keep_fields", "max_runs")
 _KIND_TEXT = {
     "float": "a number",
     "float?": "a number",
@@ -170,6 +188,16 @@ def _valid_fields(base: Mapping[str, Any], kinds: Mapping[str, Sequence]) -> dic
 def _check_value(where: str, path: str, value: Any, kind: str) -> Any:
     if kind in ("float", "float?") and isinstance(value, float) and math.isnan(value):
         raise SweepError(f"[{where}] {path} = nan; a finite number is required")
+    # An integer beyond the float range (float() raises OverflowError) is named as
+    # such, not as "must be a number".
+    numbers = value if kind == "floats" and isinstance(value, list) else [value]
+    for i, v in enumerate(numbers):
+        if isinstance(v, int) and not isinstance(v, bool) and kind != "int":
+            name = f"[{where}] {path}" + (f"[{i}]" if numbers is value else "")
+            try:
+                float_value(name, v)
+            except ConfigError as exc:
+                raise SweepError(str(exc)) from None
     try:
         checked = check_field(path, value, kind)
     except ConfigError:
@@ -287,10 +315,10 @@ def _base_document(base: Any) -> dict[str, Any]:
     if isinstance(base, str | Path):
         path = Path(base)
         try:
-            data = tomllib.loads(path.read_text(encoding="utf-8"))
-        except OSError as exc:
-            raise SweepError(f"cannot read {str(path)!r}: {exc.strerror}") from None
-        except tomllib.TOMLDecodeError as exc:
+            data = tomllib.loads(read_config_text(path))
+        except ConfigError as exc:
+            raise SweepError(str(exc)) from None
+        except ValueError as exc:  # TOMLDecodeError, or an integer of > 4300 digits
             raise SweepError(f"{path.name}: not valid TOML: {exc}") from None
         data.pop("sweep", None)
         return data
@@ -310,6 +338,7 @@ def make_spec(
     runs: Sequence[Mapping[str, Any]] = (),
     mode: str = "product",
     keep_fields: bool = False,
+    max_runs: int | None = MAX_RUNS,
 ) -> SweepSpec:
     """Validate a sweep and resolve every run's config; nothing runs.
 
@@ -331,6 +360,9 @@ def make_spec(
         Cartesian product of the ``vary`` lists, or the lists side by side.
     keep_fields : bool
         Keep r and h of each run (one NetCDF file per run).
+    max_runs : int or None
+        Most runs allowed (default :data:`MAX_RUNS`); None: no bound. A larger
+        sweep is refused before any of its runs is built.
 
     Returns
     -------
@@ -378,6 +410,7 @@ def make_spec(
         raise SweepError(
             "[sweep] has nothing to vary: give [sweep.vary] or [[sweep.runs]]"
         )
+    _check_size(vary_in, len(runs_in), mode, max_runs)
     kinds: dict[str, list] = {}
     for path in ("inflow.kind", "initial.kind"):
         values = list(vary_in.get(path, [])) if path in vary_in else []
@@ -446,6 +479,40 @@ def make_spec(
         keep_fields=keep_fields,
         runs_resolved=resolved,
     )
+
+
+def _check_size(
+    vary: Mapping[str, Any], n_runs: int, mode: str, max_runs: int | None
+) -> None:
+    """Refuse a sweep of more than ``max_runs`` runs, from the lengths of its lists
+    alone (a list that is not one is refused later, by the value checks)."""
+    if max_runs is not None and (
+        isinstance(max_runs, bool) or not isinstance(max_runs, int) or max_runs < 1
+    ):
+        raise SweepError(
+            f"[sweep] max_runs = {max_runs!r}; allowed: an integer >= 1 (or None "
+            "from Python: no bound)"
+        )
+    sizes = {
+        p: len(v)
+        for p, v in vary.items()
+        if isinstance(v, Sized) and not isinstance(v, str | bytes | Mapping)
+    }
+    if mode == "zip":
+        n = max(sizes.values(), default=1)
+        parts = [f"{n} values side by side"] if sizes else []
+    else:
+        n = math.prod(sizes.values())
+        parts = [f"{p}: {k}" for p, k in sizes.items()]
+    if n_runs:
+        n *= n_runs
+        parts.append(f"{n_runs} explicit runs")
+    if max_runs is not None and n > max_runs:
+        raise SweepError(
+            f"[sweep] {n} runs ({' x '.join(parts)}) is more than max_runs = "
+            f"{max_runs}; to run them, give heapflow sweep --yes, or set [sweep] "
+            f"max_runs (heapflow.sweep(max_runs=...)) to at least {n}"
+        )
 
 
 def _points(vary, runs, mode) -> list[dict[str, Any]]:
@@ -539,8 +606,15 @@ def _resolve(doc, vary, runs, mode, metrics) -> tuple[Run, ...]:
     return tuple(out)
 
 
-def load_sweep(path: str | Path) -> SweepSpec:
+def load_sweep(path: str | Path, *, unlimited: bool = False) -> SweepSpec:
     """Read and validate a sweep file (a run config plus a ``[sweep]`` table).
+
+    Parameters
+    ----------
+    path : str or Path
+    unlimited : bool
+        Lift the bound on the number of runs (``heapflow sweep --yes``); otherwise
+        it is ``[sweep] max_runs``, by default :data:`MAX_RUNS`.
 
     Raises
     ------
@@ -549,20 +623,22 @@ def load_sweep(path: str | Path) -> SweepSpec:
     """
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise SweepError(f"cannot read {str(path)!r}: {exc.strerror}") from None
+        text = read_config_text(path)
+    except ConfigError as exc:
+        raise SweepError(str(exc)) from None
     try:
         data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
+    except ValueError as exc:  # TOMLDecodeError, or an integer of > 4300 digits
         raise SweepError(f"{path.name}: not valid TOML: {exc}") from None
     try:
-        return spec_from_document(data)
+        return spec_from_document(data, unlimited=unlimited)
     except ConfigError as exc:
         raise SweepError(f"{path.name}: {exc}") from None
 
 
-def spec_from_document(data: Mapping[str, Any]) -> SweepSpec:
+def spec_from_document(
+    data: Mapping[str, Any], *, unlimited: bool = False
+) -> SweepSpec:
     """Validate a parsed sweep document (see :func:`load_sweep`)."""
     data = dict(data)
     table = data.pop("sweep", None)
@@ -591,6 +667,7 @@ def spec_from_document(data: Mapping[str, Any]) -> SweepSpec:
         runs=runs,
         mode=table.get("mode", "product"),
         keep_fields=table.get("keep_fields", False),
+        max_runs=None if unlimited else table.get("max_runs", MAX_RUNS),
     )
 
 

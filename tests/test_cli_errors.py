@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import socket
 import subprocess
 import sys
@@ -128,3 +129,94 @@ def test_an_os_error_is_one_line_and_exit_code_1(monkeypatch, capsys):
     assert cli.main(["config", "--case", "empty"]) == 1
     err = capsys.readouterr().err
     assert err.strip() == "heapflow: failed: No space left on device (out/fig1.png)"
+
+
+# ------------------------------------------------ config files and --set values
+
+BIG = "1" + "0" * 400  # an integer beyond the float range (float() overflows)
+
+
+def _config_file(tmp_path, text=None, name="c.toml"):
+    path = tmp_path / name
+    path.write_text(default_config_text("empty") if text is None else text, "utf-8")
+    return path
+
+
+def test_an_integer_too_large_for_a_float_in_set_is_one_line(tmp_path, capsys):
+    cfg = _config_file(tmp_path)
+    out = tmp_path / "o"
+    argv = ["run", str(cfg), "--out", str(out), "--set", f"material.v_u={BIG}"]
+    code, _, err = run(capsys, *argv)
+    assert code == 2
+    assert_one_line(err, "--set", "material.v_u", "too large", "401 digits")
+    assert "c.toml" not in err
+    assert not out.exists()
+
+
+@pytest.mark.parametrize(
+    "line", [f"v_u = {BIG}", "v_u = 1" + "0" * 5000], ids=["401", "5001"]
+)
+def test_an_integer_too_large_in_a_config_file_is_one_line(tmp_path, capsys, line):
+    text = default_config_text("empty").replace("v_u = 3.3333333333333335", line)
+    cfg = _config_file(tmp_path, text)
+    code, _, err = run(capsys, "run", str(cfg), "--out", str(tmp_path / "o"))
+    assert code == 2
+    assert_one_line(err, "c.toml")
+    assert "v_u" in err or "4300 digits" in err
+
+
+def test_a_config_larger_than_the_limit_is_refused_unread(tmp_path, capsys):
+    from heapflow.config import MAX_CONFIG_BYTES
+
+    # Valid TOML, padded with comments beyond the limit.
+    text = default_config_text("empty") + "#" * MAX_CONFIG_BYTES + "\n"
+    cfg = _config_file(tmp_path, text)
+    code, _, err = run(capsys, "run", str(cfg), "--out", str(tmp_path / "o"))
+    assert code == 2
+    assert_one_line(err, "c.toml", "larger than 1024 KiB")
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.skipif(not os.path.exists("/dev/zero"), reason="needs /dev/zero")
+def test_run_dev_zero_is_refused_without_reading_it_all(tmp_path):
+    # In a subprocess with its address space bounded: an unbounded read fails there
+    # with MemoryError (exit 1) instead of taking the machine's memory.
+    import resource
+
+    def bound():
+        resource.setrlimit(resource.RLIMIT_AS, (3 << 30, 3 << 30))
+
+    proc = subprocess.run(
+        [sys.executable, "-m", "heapflow.cli", "run", "/dev/zero", "--out",
+         str(tmp_path / "o")],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        preexec_fn=bound,
+    )  # fmt: skip
+    assert proc.returncode == 2, proc.stderr
+    assert_one_line(proc.stderr, "/dev/zero", "larger than")
+
+
+def test_a_utf8_bom_is_accepted(tmp_path):
+    from heapflow.config import load_config
+
+    plain = _config_file(tmp_path)
+    bom = tmp_path / "bom.toml"
+    bom.write_bytes(b"\xef\xbb\xbf" + plain.read_bytes())
+    assert load_config(bom) == load_config(plain)
+
+
+def test_a_set_value_the_config_rejects_names_the_override(tmp_path, capsys):
+    text = default_config_text("empty").replace("times = []", "times = [0.5, 1.5]")
+    cfg = _config_file(tmp_path, text)
+    argv = ["run", str(cfg), "--out", str(tmp_path / "o"), "--set", "output.t_end=1"]
+    code, _, err = run(capsys, *argv)
+    assert code == 2
+    assert_one_line(err, "--set 'output.t_end=1'", "t_end = 1.0")
+    assert "c.toml" not in err
+    # The file's own error still names the file.
+    bad = _config_file(tmp_path, text.replace("t_end = 2.0", "t_end = 1.0"), "b.toml")
+    code, _, err = run(capsys, "run", str(bad), "--set", "material.v=1")
+    assert code == 2
+    assert_one_line(err, "b.toml")

@@ -332,3 +332,92 @@ def test_a_worker_count_beyond_the_machine_is_refused(tmp_path, capsys):
             BASE, {"inflow.r0": [0.1]}, ["front"], out=tmp_path / "o", workers=too_many
         )
     assert not (tmp_path / "o").exists()
+
+
+# ------------------------------------------------- values and size of a sweep
+
+BIG = "1" + "0" * 400  # an integer beyond the float range
+
+
+@pytest.mark.parametrize(
+    "vary, where",
+    [
+        (f'"material.v_u" = [1.0, {BIG}]', "material.v_u[1]"),
+        (f'"initial.x" = [[-1.0, {BIG}]]', "initial.x[0][1]"),
+    ],
+    ids=["float", "floats"],
+)
+def test_an_integer_too_large_for_a_float_is_one_line(tmp_path, capsys, vary, where):
+    text = sweep_text(vary)
+    if "initial.x" in vary:
+        text = text.replace(
+            '[initial]\nkind = "empty"\n',
+            '[initial]\nkind = "table"\nx = [-1.0, 0.0]\nh = [0.0, 0.1]\n',
+        )
+    path = _write(tmp_path, text)
+    code = main(["sweep", str(path), "--workers", "1", "--out", str(tmp_path / "o")])
+    assert code == 2
+    err = _one_line_error(capsys)
+    assert where in err and "too large" in err and BIG not in err
+    assert not (tmp_path / "o").exists()
+    with pytest.raises(SweepError, match="too large"):
+        make_spec(BASE, {"material.v_u": [10**400]})
+
+
+def _huge_vary(n_fields=3, n=100):
+    # 100 x 100 x 100 = 10^6 runs of valid values.
+    return {
+        "material.v_u": [1.0 + i / n for i in range(n)],
+        "inflow.r0": [0.01 + i / (10 * n) for i in range(n)],
+        "material.theta_f": [0.3 + i / (5 * n) for i in range(n)],
+    }
+
+
+def test_a_million_run_sweep_is_refused_before_any_run_is_built(monkeypatch):
+    from heapflow.sweeps import spec
+
+    def never(*args, **kwargs):
+        raise AssertionError("the runs were resolved before the size was checked")
+
+    monkeypatch.setattr(spec, "_resolve", never)
+    with pytest.raises(SweepError, match=r"1000000 runs .* max_runs = 10000"):
+        make_spec(BASE, _huge_vary(), ["front"])
+    with pytest.raises(SweepError, match=r"2000000 runs .*2 explicit runs"):
+        make_spec(BASE, _huge_vary(), runs=[{"initial.kind": "empty"}] * 2)
+    with pytest.raises(SweepError, match=r"1000000 runs .*side by side"):
+        make_spec(BASE, {"inflow.r0": [0.1] * 10**6}, mode="zip")
+    # Raised: accepted, and only then resolved.
+    seen = []
+    monkeypatch.setattr(spec, "_resolve", lambda *a: seen.append(1) or ())
+    make_spec(BASE, _huge_vary(), ["front"], max_runs=10**6)
+    make_spec(BASE, _huge_vary(), ["front"], max_runs=None)
+    assert len(seen) == 2
+
+
+def test_the_size_bound_of_a_sweep_file_and_yes(tmp_path, capsys):
+    vary = '"material.v_u" = [1.0, 2.0]\n"inflow.r0" = [0.05, 0.1, 0.2]'
+    path = _write(tmp_path, sweep_text(vary, extra="max_runs = 5"))
+    out = tmp_path / "o"
+    args = ["sweep", str(path), "--workers", "1", "--out", str(out), "--no-progress"]
+    assert main(args) == 2
+    err = _one_line_error(capsys)
+    assert "6 runs (material.v_u: 2 x inflow.r0: 3) is more than max_runs = 5" in err
+    assert "--yes" in err and not out.exists()
+    assert main([*args, "--yes"]) == 0
+    assert "6 runs: 6 computed" in capsys.readouterr().out
+    assert len(make_spec(BASE, {"inflow.r0": [0.1, 0.2]}, max_runs=2)) == 2
+    with pytest.raises(SweepError, match="max_runs = 0"):
+        make_spec(BASE, {"inflow.r0": [0.1]}, max_runs=0)
+    with pytest.raises(SweepError, match=r"3 runs .*max_runs = 2"):
+        sweep(BASE, {"inflow.r0": [0.1, 0.2, 0.3]}, max_runs=2, workers=1)
+
+
+def test_a_sweep_file_with_a_bom_is_read(tmp_path):
+    from heapflow.sweeps import load_sweep
+
+    path = _write(tmp_path, sweep_text('"inflow.r0" = [0.1, 0.2]'))
+    bom = tmp_path / "bom.toml"
+    bom.write_bytes(b"\xef\xbb\xbf" + path.read_bytes())
+    assert [r.hash for r in load_sweep(bom).runs_resolved] == [
+        r.hash for r in load_sweep(path).runs_resolved
+    ]

@@ -4,6 +4,9 @@
 solves, then writes ``solution.nc`` (through :mod:`heapflow.io`), ``config.toml``
 (the resolved config) and the four standard figures into a temporary directory
 that is moved into place at the end. A bad config leaves no directory behind.
+What ``--out`` may be (new, empty, or an unchanged output of heapflow's, never
+holding the config) and the lock that keeps a second command out are
+:mod:`heapflow.outputs`.
 """
 
 from __future__ import annotations

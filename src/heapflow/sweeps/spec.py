@@ -190,9 +190,10 @@ def _check_value(where: str, path: str, value: Any, kind: str) -> Any:
         raise SweepError(f"[{where}] {path} = nan; a finite number is required")
     # An integer beyond the float range (float() raises OverflowError) is named as
     # such, not as "must be a number".
+    numeric = kind in ("float", "float?", "floats")
     numbers = value if kind == "floats" and isinstance(value, list) else [value]
     for i, v in enumerate(numbers):
-        if isinstance(v, int) and not isinstance(v, bool) and kind != "int":
+        if numeric and isinstance(v, int) and not isinstance(v, bool):
             name = f"[{where}] {path}" + (f"[{i}]" if numbers is value else "")
             try:
                 float_value(name, v)

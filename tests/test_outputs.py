@@ -372,3 +372,29 @@ def test_workers_without_dask_is_said_even_without_progress(
     assert main(args) == 0
     err = capsys.readouterr().err
     assert "--workers 2: dask.distributed is not installed; running serially" in err
+
+
+def test_a_result_write_cut_off_leaves_a_folder_heapflow_accepts(tmp_path, monkeypatch):
+    # The manifest records the old and the new hash before the rename, so a write
+    # cut off there leaves a file it still knows, and the sweep can be rerun.
+    out = tmp_path / "sw"
+    vary = {"inflow.r0": [0.1, 0.2]}
+    sweep(BASE, vary, ["front"], out=out, workers=1)
+    real = os.replace
+
+    def cut(src, dst):
+        if str(dst).endswith("results.parquet"):
+            raise OSError("disk full")
+        return real(src, dst)
+
+    monkeypatch.setattr(outputs.os, "replace", cut)
+    with pytest.raises(OSError, match="disk full"):
+        sweep(BASE, vary, ["front", "wall_height"], out=out, workers=1)
+    monkeypatch.undo()
+    entry = json.loads((out / MARKER).read_text())["files"]["results.parquet"]
+    assert "next" in entry  # both recorded
+    assert outputs.check_sweep_dir(out) == out
+    res = sweep(BASE, vary, ["front", "wall_height"], out=out, workers=1)
+    assert res.reused == 2 and "wall_height" in pd.read_parquet(out / "results.parquet")
+    entry = json.loads((out / MARKER).read_text())["files"]["results.parquet"]
+    assert "next" not in entry

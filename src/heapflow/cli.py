@@ -13,6 +13,7 @@ import sys
 from collections.abc import Sequence
 
 from ._version import __version__
+from .outputs import Terminated
 
 __all__ = ["main"]
 
@@ -382,7 +383,17 @@ def _add_sweep(sub) -> None:
         metavar="N",
         help="local worker processes (1: serial)",
     )
-    p.add_argument("--out", help="output directory (default: <sweep stem>-sweep)")
+    p.add_argument(
+        "--out",
+        help="output directory (default: <sweep stem>-sweep): new, empty, or one "
+        "a sweep wrote",
+    )
+    p.add_argument(
+        "--yes",
+        action="store_true",
+        help="run a sweep of any size (without it, more runs than [sweep] max_runs, "
+        "default 10000, are refused)",
+    )
     p.add_argument("--csv", action="store_true", help="also write results.csv")
     p.add_argument(
         "--retry-failed", action="store_true", help="recompute runs recorded as failed"
@@ -407,9 +418,20 @@ def _run_sweep(args) -> int:
         csv=args.csv,
         progress=not args.no_progress,
         retry_failed=args.retry_failed,
+        yes=args.yes,
     )
     print(f"heapflow sweep: {result.summary()}")
-    return 0 if result.complete else 1
+    if result.failed or result.missing:
+        # Exit code 1: a script running sweeps must see that some runs gave nothing.
+        errors = result.table.loc[result.table["status"] != "ok", "error"]
+        first = errors.iloc[0] if len(errors) else ""
+        print(
+            f"heapflow sweep: {result.failed} runs failed and {result.missing} are "
+            f"missing (the status and error columns of the table); first: {first}",
+            file=sys.stderr,
+        )
+        return 1
+    return 0
 
 
 # ------------------------------------------------------------------------- main
@@ -435,24 +457,18 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-class _Terminated(BaseException):
-    """SIGTERM or SIGHUP: unwinds like Ctrl-C, so temporary outputs are removed."""
-
-    def __init__(self, signum: int) -> None:
-        super().__init__(signum)
-        self.signum = signum
-
-
 def _raise_terminated(signum, frame) -> None:
-    raise _Terminated(signum)
+    raise Terminated(signum)
 
 
 def _catch_termination() -> dict:
-    """Turn SIGTERM and SIGHUP into :class:`_Terminated`; returns the old handlers.
+    """Turn SIGTERM and SIGHUP into :class:`~heapflow.outputs.Terminated`.
 
-    Their default action kills the process at once, leaving the ``.OUT.tmp-*``
-    directory that ``paper`` and ``run`` build their outputs in. Raised as an
-    exception instead, the ``except BaseException`` of those commands removes it.
+    Returns the old handlers. Their default action kills the process at once,
+    leaving the ``.OUT.tmp-*`` directory that ``paper`` and ``run`` build their
+    outputs in, and a sweep without its results. Raised as an exception instead,
+    the ``except BaseException`` of those commands removes it, and a sweep writes
+    the results of its finished runs.
     Only in the main thread (``signal`` allows nothing else), and only where the
     signal is not ignored (``nohup``).
     """
@@ -476,7 +492,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     old_handlers = _catch_termination()
     try:
         return _main(parser, argv)
-    except _Terminated as exc:
+    except Terminated as exc:
         print("heapflow: terminated", file=sys.stderr)
         return 128 + exc.signum
     finally:

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import os
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -18,8 +20,11 @@ from . import params
 from .events import Event, EventKind
 from .params import Problem
 from .solution import Solution
+from .solve import METHODS
 
 __all__ = [
+    "POURED_RTOL",
+    "check_dataset",
     "from_dataset",
     "load",
     "problem_from_json",
@@ -27,20 +32,6 @@ __all__ = [
     "save",
     "to_dataset",
 ]
-
-_TYPES = {
-    cls.__name__: cls
-    for cls in (
-        params.Material,
-        params.ConstantInflow,
-        params.LinearInflow,
-        params.TableInflow,
-        params.EmptyBed,
-        params.CriticalPile,
-        params.TablePile,
-        params.Model,
-    )
-}
 
 
 def _table(obj) -> dict:
@@ -63,23 +54,107 @@ def problem_to_json(problem: Problem) -> str:
     return json.dumps(data, sort_keys=True)
 
 
+#: The tables of a stored problem and the dataclasses each may hold.
+_SLOTS = {
+    "material": (params.Material,),
+    "inflow": (params.ConstantInflow, params.LinearInflow, params.TableInflow),
+    "initial": (params.EmptyBed, params.CriticalPile, params.TablePile),
+    "model": (params.Model,),
+}
+_REQUIRED_SLOTS = ("material", "inflow", "initial")  # "model" absent: the paper's
+
+
+def _names(values) -> str:
+    return ", ".join(map(repr, values))
+
+
+def _from_table(key: str, table):
+    """One dataclass from its stored table ``{"type": name, field: value, ...}``.
+
+    Every field is required, except those whose default is None (an absent one is
+    None, as :func:`problem_to_json` writes them).
+    """
+    where = f"problem.{key}"
+    allowed = {cls.__name__: cls for cls in _SLOTS[key]}
+    if not isinstance(table, dict):
+        raise ValueError(
+            f"{where} = {table!r} is not a table; a JSON object with a 'type' "
+            f"({', '.join(allowed)}) and its fields is required"
+        )
+    if "type" not in table:
+        raise ValueError(f"{where} has no 'type'; allowed: {', '.join(allowed)}")
+    name = table["type"]
+    if not isinstance(name, str) or name not in allowed:
+        raise ValueError(f"{where}.type = {name!r}; allowed: {', '.join(allowed)}")
+    cls = allowed[name]
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    given = set(table) - {"type"}
+    unknown = sorted(given - set(fields))
+    if unknown:
+        raise ValueError(
+            f"{where} ({name}) has unknown key{'s' * (len(unknown) > 1)} "
+            f"{_names(unknown)}; allowed: {', '.join(fields) or 'none'}"
+        )
+    missing = [n for n, f in fields.items() if n not in given and f.default is not None]
+    if missing:
+        raise ValueError(
+            f"{where} ({name}) lacks {_names(missing)}; heapflow.io.save writes "
+            f"every field of {name}: {', '.join(fields)}"
+        )
+    kwargs = {
+        k: tuple(v) if isinstance(v, list) else v
+        for k, v in table.items()
+        if k != "type"
+    }
+    try:
+        return cls(**kwargs)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{where}: {exc}") from None
+
+
 def problem_from_json(text: str) -> Problem:
-    """Rebuild the :class:`Problem` written by :func:`problem_to_json`."""
-    data = json.loads(text)
-    parts = {}
-    for key in ("material", "inflow", "initial", "model"):
-        if key == "model" and key not in data:
-            continue
-        table = dict(data[key])
-        name = table.pop("type")
-        if name not in _TYPES:
-            raise ValueError(
-                f"problem.{key}.type = {name!r}; allowed: {sorted(_TYPES)}"
-            )
-        cls = _TYPES[name]
-        kwargs = {k: tuple(v) if isinstance(v, list) else v for k, v in table.items()}
-        parts[key] = cls(**kwargs)
-    return Problem(**parts)
+    """Rebuild the :class:`Problem` written by :func:`problem_to_json`.
+
+    The JSON must be an object with the tables ``material``, ``inflow`` and
+    ``initial`` (and optionally ``model``) and nothing else; each table has a
+    ``type`` allowed in its place (e.g. an inflow is a ConstantInflow,
+    LinearInflow or TableInflow) and exactly that dataclass's fields (a field
+    whose default is None may be absent). The values are then validated by the
+    dataclasses themselves (finite numbers, ranges, table lengths).
+
+    Raises
+    ------
+    ValueError
+        Naming the table and field (``problem.material.v``, ...) and what was found.
+    """
+    if not isinstance(text, str):
+        raise ValueError(f"problem = {text!r} is not a JSON string")
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"problem is not valid JSON ({exc})") from None
+    if not isinstance(data, dict):
+        raise ValueError(
+            f"problem = {text[:80]!r} is not a JSON object; the tables "
+            f"{', '.join(_SLOTS)} are required"
+        )
+    unknown = sorted(set(data) - set(_SLOTS))
+    if unknown:
+        raise ValueError(
+            f"problem has unknown key{'s' * (len(unknown) > 1)} {_names(unknown)}; "
+            f"allowed: {', '.join(_SLOTS)}"
+        )
+    missing = [k for k in _REQUIRED_SLOTS if k not in data]
+    if missing:
+        raise ValueError(
+            f"problem lacks the table{'s' * (len(missing) > 1)} {_names(missing)} "
+            f"(it holds {_names(sorted(data)) or 'none'})"
+        )
+    parts = {key: _from_table(key, table) for key, table in data.items()}
+    try:
+        return Problem(**parts)
+    except ValueError as exc:
+        raise ValueError(f"problem: {exc}") from None
 
 
 _UNITS = {
@@ -172,19 +247,279 @@ def to_dataset(solution: Solution):
     return xr.Dataset(data, coords=coords, attrs=attrs)
 
 
-def from_dataset(ds) -> Solution:
-    """Rebuild a :class:`Solution` from :func:`to_dataset` output (no dense output)."""
-    names = ("time", "x", "r", "h", "front", "event_t", "event_x", "event_kind")
-    missing = [n for n in (*names, "event_label") if n not in ds.variables]
-    missing += [
-        a for a in ("problem", "method", "options", "stats") if a not in ds.attrs
-    ]
+#: Dims of every variable :func:`to_dataset` writes (the diagnostics are optional).
+_DIMS = {
+    "time": ("time",),
+    "x": ("x",),
+    "r": ("time", "x"),
+    "h": ("time", "x"),
+    "front": ("time",),
+    "event_t": ("event",),
+    "event_x": ("event",),
+    "event_kind": ("event",),
+    "event_label": ("event",),
+    "wall_height": ("time",),
+    "total": ("time",),
+    "poured": ("time",),
+    "mass_defect": ("time",),
+}
+_DIAGNOSTICS = ("wall_height", "total", "poured", "mass_defect")
+_ATTRS = ("problem", "method", "options", "stats", "status", "message")
+
+#: Relative tolerance of the consistency checks against the stored problem. The
+#: solvers' own round-off is 1e-14 (grains poured, summed over up to 1e6 steps);
+#: the grid solver itself accepts its initial pile to 1e-9.
+POURED_RTOL = 1e-6
+#: Relative tolerance of the grid's total against its r, h (a sum in another order).
+TOTAL_RTOL = 1e-9
+#: r, h >= -NEGATIVE_RTOL * max|r, h| (the exact solver's h has -1e-16 round-off).
+NEGATIVE_RTOL = 1e-9
+
+
+def _numbers(ds, name: str) -> np.ndarray:
+    """The values of variable ``name``: the dims heapflow writes, finite floats."""
+    var = ds[name]
+    if var.dims != _DIMS[name]:
+        raise ValueError(
+            f"{name} has dims {var.dims}; heapflow writes {_DIMS[name]}"
+            + (" (is it transposed?)" if set(var.dims) == set(_DIMS[name]) else "")
+        )
+    values = var.values
+    if values.dtype.kind not in "fiu":
+        raise ValueError(f"{name} holds {values.dtype} values; numbers are required")
+    values = values.astype(float, copy=False)
+    bad = ~np.isfinite(values)
+    if bad.any():
+        at = tuple(int(i) for i in np.argwhere(bad)[0])
+        raise ValueError(
+            f"{name}{list(at)} = {float(values[at])!r}; every value must be finite"
+        )
+    return values
+
+
+def _strings(ds, name: str) -> list[str]:
+    var = ds[name]
+    if var.dims != _DIMS[name]:
+        raise ValueError(f"{name} has dims {var.dims}; heapflow writes {_DIMS[name]}")
+    values = var.values
+    if values.size and values.dtype.kind not in "UO":
+        raise ValueError(f"{name} holds {values.dtype} values; strings are required")
+    out = [str(v) for v in values]
+    if values.dtype.kind == "O" and not all(isinstance(v, str) for v in values):
+        raise ValueError(f"{name} holds non-string values; strings are required")
+    return out
+
+
+def _json_table(ds, name: str) -> dict:
+    text = ds.attrs[name]
+    try:
+        value = json.loads(text) if isinstance(text, str) else None
+    except json.JSONDecodeError:
+        value = None
+    if not isinstance(value, dict):
+        raise ValueError(
+            f"attribute {name} = {str(text)[:80]!r} is not a JSON object (text)"
+        )
+    return value
+
+
+def _increasing(name: str, values: np.ndarray, strict: bool = True) -> None:
+    steps = np.diff(values)
+    bad = np.flatnonzero(steps <= 0 if strict else steps < 0)
+    if bad.size:
+        i = int(bad[0])
+        raise ValueError(
+            f"{name} must be {'strictly ' * strict}increasing, but {name}[{i}] = "
+            f"{float(values[i])!r} and {name}[{i + 1}] = {float(values[i + 1])!r}"
+        )
+
+
+def _close(name: str, found, want, rtol: float, what: str) -> None:
+    """Refuse ``found`` != ``want`` beyond ``rtol`` of their largest magnitude."""
+    found, want = np.asarray(found, float), np.asarray(want, float)
+    scale = max(
+        float(np.max(np.abs(found), initial=0.0)),
+        float(np.max(np.abs(want), initial=0.0)),
+    )
+    err = np.abs(found - want)
+    if err.size and float(err.max()) > rtol * scale:
+        j = int(np.argmax(err))
+        raise ValueError(
+            f"{name}[{j}] = {float(found.flat[j])!r}, but {what} gives "
+            f"{float(want.flat[j])!r}; the data do not belong to this problem (was "
+            "the file edited?)"
+        )
+
+
+def _check_consistent(
+    problem: Problem, method: str, options: dict, arrays: dict
+) -> None:
+    """What the stored problem and options fix about the data, checked to round-off.
+
+    - the grid of x: the grid method's cell centres -(n - i - 1/2) dx of the
+      stored ``dx``; the exact method's ``nx`` equally spaced points ending at 0;
+    - ``poured``: the grains initially present plus ``problem.poured(t)`` (only the
+      increments on the cone, whose initial volume the grid sums over its cells;
+      not checked for a callable inflow, which the stored problem only sketches);
+    - ``mass_defect`` = ``total`` - ``poured``; for the grid method, ``total`` is
+      the sum of its cells' r + h (times 2 pi rho on the cone).
+    """
+    t, x, r, h = (arrays[k] for k in ("time", "x", "r", "h"))
+    model = problem.model
+    cone = model.geometry == "axisymmetric"
+    if method == "grid":
+        dx = options.get("dx")
+        if isinstance(dx, bool) or not isinstance(dx, int | float) or not dx > 0:
+            raise ValueError(
+                f"options.dx = {dx!r}; the grid method stores its cell width > 0"
+            )
+        want_x = -(x.size - np.arange(x.size) - 0.5) * dx
+        _close("x", x, want_x, 1e-9, f"the grid of options.dx = {dx!r}")
+    else:
+        nx = options.get("nx")
+        if isinstance(nx, bool) or not isinstance(nx, int) or nx != x.size:
+            raise ValueError(
+                f"options.nx = {nx!r}, but x holds {x.size} positions; the exact "
+                "method stores its number of output positions"
+            )
+        _close("x", x, np.linspace(x[0], 0.0, x.size), 1e-9, "equal spacing to 0")
+    if "poured" in arrays and options.get("inflow") != "callable":
+        poured = arrays["poured"]
+        try:
+            stream = np.asarray(problem.poured(t), dtype=float)
+        except (ArithmeticError, ValueError) as exc:
+            raise ValueError(f"problem.poured(time) fails ({exc})") from None
+        if cone:
+            _close(
+                "poured - poured[0]",
+                poured - poured[0],
+                stream - stream[0],
+                POURED_RTOL,
+                "the problem's inflow",
+            )
+        else:
+            _close(
+                "poured",
+                poured,
+                problem.initial_mass() + stream,
+                POURED_RTOL,
+                "the problem (initial pile plus inflow)",
+            )
+    if {"total", "poured", "mass_defect"} <= set(arrays):
+        _close(
+            "mass_defect",
+            arrays["mass_defect"],
+            arrays["total"] - arrays["poured"],
+            TOTAL_RTOL,
+            "total - poured",
+        )
+    if method == "grid" and "total" in arrays:
+        weight = (model.feed_radius - x) * 2.0 * np.pi if cone else np.ones_like(x)
+        cells = (r + h) @ weight * options["dx"]
+        _close("total", arrays["total"], cells, TOTAL_RTOL, "the sum of r + h")
+
+
+def check_dataset(ds) -> None:
+    """Refuse a dataset :func:`to_dataset` could not have written.
+
+    Checked: every variable and attribute is present; each variable has the dims
+    heapflow writes (``r``, ``h``: (time, x); so a transposed array is refused);
+    the numbers are finite, r and h >= 0 (to round-off), time >= 0 and x <= 0
+    strictly increasing, events with known kinds at sorted times >= 0; the stored
+    problem rebuilds (:func:`problem_from_json`); method is "grid" or "exact" (the
+    latter with the paper's model); options and stats are JSON objects; and the
+    data agree with the problem and options (:func:`_check_consistent`). What a
+    file does not fix, e.g. v_u, cannot be checked.
+
+    Raises
+    ------
+    ValueError
+        Naming the variable, attribute or field and what was found.
+    """
+    missing = [n for n in _DIMS if n not in ds.variables and n not in _DIAGNOSTICS]
+    missing += [a for a in _ATTRS if a not in ds.attrs]
     if missing:
         raise ValueError(
             "not a heapflow solution: the dataset lacks "
             + ", ".join(missing)
             + " (heapflow.io.save writes them all)"
         )
+    arrays = {
+        name: _numbers(ds, name)
+        for name in ("time", "x", "r", "h", "front", "event_t", "event_x")
+    }
+    arrays.update({k: _numbers(ds, k) for k in _DIAGNOSTICS if k in ds.variables})
+    kinds = _strings(ds, "event_kind")
+    _strings(ds, "event_label")
+    t, x = arrays["time"], arrays["x"]
+    if t.size == 0 or x.size == 0:
+        raise ValueError(f"the dataset holds {t.size} times and {x.size} positions")
+    if t[0] < 0:
+        raise ValueError(f"time[0] = {float(t[0])!r}; times must be >= 0")
+    _increasing("time", t)
+    if x[-1] > 0:
+        raise ValueError(f"x[-1] = {float(x[-1])!r}; the pile lies at x <= 0")
+    _increasing("x", x)
+    for name in ("r", "h"):
+        values = arrays[name]
+        floor = -NEGATIVE_RTOL * max(float(np.max(np.abs(values))), 0.0)
+        if values.min() < floor:
+            at = np.unravel_index(int(np.argmin(values)), values.shape)
+            raise ValueError(
+                f"{name}[{int(at[0])}, {int(at[1])}] = {float(values[at])!r} "
+                f"(time {float(t[at[0]])!r}, x {float(x[at[1]])!r}); it must be >= 0"
+            )
+    unknown = sorted({k for k in kinds if k not in EventKind.__members__})
+    if unknown:
+        raise ValueError(
+            f"event_kind holds {_names(unknown)}; allowed: "
+            + ", ".join(EventKind.__members__)
+        )
+    if arrays["event_t"].size:
+        if arrays["event_t"][0] < 0:
+            raise ValueError(
+                f"event_t[0] = {float(arrays['event_t'][0])!r}; times must be >= 0"
+            )
+        _increasing("event_t", arrays["event_t"], strict=False)
+    method = ds.attrs["method"]
+    if method not in METHODS:
+        raise ValueError(f"attribute method = {method!r}; allowed: {_names(METHODS)}")
+    problem = problem_from_json(ds.attrs["problem"])
+    if method == "exact" and not problem.model.is_default:
+        raise ValueError(
+            f"method = 'exact' with problem.model = {problem.model!r}: the exact "
+            "solver solves the paper's model only"
+        )
+    options = _json_table(ds, "options")
+    _json_table(ds, "stats")
+    status = ds.attrs["status"]
+    if isinstance(status, str | bytes | bool | np.bool_) or not np.isscalar(status):
+        raise ValueError(f"attribute status = {status!r}; an integer is required")
+    try:
+        if int(status) != status:
+            raise ValueError
+    except (TypeError, ValueError):
+        raise ValueError(
+            f"attribute status = {status!r}; an integer is required"
+        ) from None
+    if not isinstance(ds.attrs["message"], str):
+        raise ValueError(
+            f"attribute message = {ds.attrs['message']!r}; a string is required"
+        )
+    _check_consistent(problem, method, options, arrays)
+
+
+def from_dataset(ds) -> Solution:
+    """Rebuild a :class:`Solution` from :func:`to_dataset` output (no dense output).
+
+    The dataset is checked first (:func:`check_dataset`).
+
+    Raises
+    ------
+    ValueError
+        For a dataset heapflow could not have written, naming what is wrong.
+    """
+    check_dataset(ds)
     events = tuple(
         Event(t=float(t), x=float(x), kind=EventKind[str(k)], label=str(lab))
         for t, x, k, lab in zip(
@@ -195,11 +530,7 @@ def from_dataset(ds) -> Solution:
             strict=True,
         )
     )
-    diag = {
-        k: ds[k].values
-        for k in ("wall_height", "total", "poured", "mass_defect")
-        if k in ds
-    }
+    diag = {k: ds[k].values for k in _DIAGNOSTICS if k in ds}
     return Solution(
         t=ds["time"].values,
         x=ds["x"].values,
@@ -217,9 +548,40 @@ def from_dataset(ds) -> Solution:
     )
 
 
+def _umask() -> int:
+    # os.umask can only be read by setting it; set it straight back.
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
 def save(solution: Solution, path) -> Path:
-    """Write the solution to NetCDF at ``path`` (written to a temporary file first,
-    then renamed, so a failed write leaves nothing half-written)."""
+    """Write the solution to NetCDF at ``path``.
+
+    The file is written under a fresh temporary name in the same directory
+    (``tempfile.mkstemp``: ``.<name>.<random>.part``) and renamed onto ``path``
+    when complete, so a failed or interrupted write leaves ``path`` as it was and
+    nothing half-written. On any error only that temporary file is removed: no
+    other file is touched, an existing ``<name>.part`` of the user's included.
+    The file gets the usual permissions (0666 less the umask).
+
+    Parameters
+    ----------
+    solution : Solution
+    path : str or Path
+        The file to write (replaced if it exists); its directory must exist.
+
+    Returns
+    -------
+    Path
+        ``path``.
+
+    Raises
+    ------
+    ValueError
+        For an empty name, a directory, a missing directory, or a write that fails
+        (a read-only directory, a full disk), naming ``path``.
+    """
     text = str(path)
     path = Path(path)
     if not text.strip() or path.name in ("", ".", ".."):
@@ -235,22 +597,63 @@ def save(solution: Solution, path) -> Path:
             "not exist"
         )
     dataset = to_dataset(solution)
-    tmp = path.with_name(path.name + ".part")
+    tmp = None
     try:
+        fd, name = tempfile.mkstemp(
+            prefix=f".{path.name}.", suffix=".part", dir=path.parent
+        )
+        tmp = Path(name)
+        os.close(fd)
+        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp's file is private (0600)
         dataset.to_netcdf(tmp, engine="netcdf4")
-        tmp.replace(path)
+        os.replace(tmp, path)
+        tmp = None
     except OSError as exc:
         # A read-only directory, a full disk: name the file asked for, not the
         # temporary one.
         raise ValueError(f"cannot save to {text!r}: {exc.strerror or exc}") from None
     finally:
-        if tmp.exists():
-            tmp.unlink()
+        if tmp is not None:
+            tmp.unlink(missing_ok=True)
     return path
 
 
 def load(path) -> Solution:
-    """Read a solution written by :func:`save`."""
+    """Read a solution written by :func:`save`, and check it.
+
+    A file that heapflow could not have written is refused (:func:`check_dataset`):
+
+    - a missing variable or attribute (a foreign NetCDF file), or one with other
+      dims than heapflow writes (``r`` and ``h`` are (time, x): a transposed
+      array is refused);
+    - a stored problem that does not rebuild: not a JSON object; an unknown,
+      missing or misplaced table; a table without its ``type``, with an unknown
+      key, or lacking a field (only fields whose default is None may be absent);
+      a value the dataclass refuses (wrong type, NaN, out of range);
+    - NaN or inf anywhere, r or h < 0 (beyond round-off), times < 0 or not
+      increasing, x > 0 or not increasing, events of unknown kind or out of time
+      order, a method other than "grid" or "exact" (the exact one only with the
+      paper's model), options or stats that are not JSON objects, a status that
+      is not an integer;
+    - data that contradict the stored problem or options: the grid of x against
+      the stored ``dx`` (grid) or ``nx`` (exact); the grains poured against the
+      problem's initial pile and inflow (its increments only on the cone; not for
+      a callable inflow); ``mass_defect`` against ``total - poured``; and for the
+      grid method ``total`` against the sum of r + h over the cells. So an edit of
+      v, the inflow, theta_f (with a critical pile) or the initial pile is found,
+      one of v_u alone is not (nothing stored fixes it cheaply).
+
+    Every check holds to round-off for what :func:`save` writes, whatever the
+    method and model options.
+
+    The result has no dense output: ``sol.sol(t)`` is not available.
+
+    Raises
+    ------
+    ValueError
+        ``cannot load '<path>': ...``, naming the variable, attribute or field
+        (``problem.material.v``, ``h``, ``options.dx``) and what was found.
+    """
     import xarray as xr
 
     path = Path(path)
@@ -264,6 +667,8 @@ def load(path) -> Solution:
         raise ValueError(
             f"cannot load {str(path)!r}: not a NetCDF file ({exc})"
         ) from None
+    except ValueError as exc:  # xarray cannot decode it
+        raise ValueError(f"cannot load {str(path)!r}: {exc}") from None
     with ds:
         ds.load()
         try:

@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import json
+import os
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -122,3 +126,257 @@ def test_an_unwritable_target_is_a_value_error_naming_it():
     with pytest.raises(ValueError, match=r"cannot save to '/proc/hf-x\.nc': ") as info:
         io.save(sol, "/proc/hf-x.nc")
     assert ".part" not in str(info.value)
+
+
+# ------------------------------------------------------------ load checks the file
+
+
+@pytest.fixture(scope="module")
+def saved(tmp_path_factory):
+    """A grid run and an exact run saved by heapflow, on a pile with v = 1."""
+    d = tmp_path_factory.mktemp("saved")
+    problem = hf.Problem(
+        material=hf.Material(v=1.0, v_u=0.5, theta_f=0.4),
+        inflow=hf.ConstantInflow(r0=0.1),
+        initial=hf.CriticalPile(d=0.3),
+    )
+    return {
+        method: io.save(hf.solve(problem, 0.5, method=method), d / f"{method}.nc")
+        for method in ("grid", "exact")
+    }
+
+
+def _edit_problem(change):
+    def edit(ds):
+        data = json.loads(ds.attrs["problem"])
+        change(data)
+        ds.attrs["problem"] = json.dumps(data)
+
+    return edit
+
+
+def _set(ds, name, change):
+    values = ds[name].values.copy()
+    change(values)
+    ds[name] = (ds[name].dims, values, ds[name].attrs)
+
+
+# (edit of a file heapflow wrote, the error it must give). Each loaded with a
+# KeyError or TypeError traceback, or silently, before load checked the file.
+EDITS = {
+    "unknown key in a table": (
+        _edit_problem(lambda p: p["material"].update(mu=0.3)),
+        r"problem\.material \(Material\) has unknown key 'mu'; allowed: v, v_u",
+    ),
+    "missing field": (
+        _edit_problem(lambda p: p["material"].pop("v")),
+        r"problem\.material \(Material\) lacks 'v'",
+    ),
+    "table without its type": (
+        _edit_problem(lambda p: p["inflow"].pop("type")),
+        r"problem\.inflow has no 'type'; allowed: ConstantInflow, LinearInflow",
+    ),
+    "missing table": (
+        _edit_problem(lambda p: p.pop("initial")),
+        r"problem lacks the table 'initial'",
+    ),
+    "a number for a table": (
+        _edit_problem(lambda p: p.update(inflow=0.1)),
+        r"problem\.inflow = 0\.1 is not a table",
+    ),
+    "a list for the problem": (
+        lambda ds: ds.attrs.update(problem=f"[{ds.attrs['problem']}]"),
+        r"problem = .* is not a JSON object",
+    ),
+    "a list for a type": (
+        _edit_problem(lambda p: p["initial"].update(type=["CriticalPile"])),
+        r"problem\.initial\.type = \['CriticalPile'\]; allowed: EmptyBed",
+    ),
+    "missing status": (
+        lambda ds: ds.attrs.pop("status"),
+        r"not a heapflow solution: the dataset lacks status",
+    ),
+    "unknown event kind": (
+        lambda ds: _set(ds, "event_kind", lambda v: v.__setitem__(0, "SPLASH")),
+        r"event_kind holds 'SPLASH'; allowed: ",
+    ),
+    "v = 10 on v = 1 data": (
+        _edit_problem(lambda p: p["material"].update(v=10.0)),
+        r"poured\[\d+\] \(time .*\) = .*, but the problem \(initial pile plus "
+        r"inflow\) gives",
+    ),
+    "h transposed": (
+        lambda ds: ds.__setitem__("h", ds["h"].transpose()),
+        r"h has dims \('x', 'time'\); heapflow writes \('time', 'x'\) \(is it "
+        r"transposed\?\)",
+    ),
+    "NaN in h": (
+        lambda ds: _set(ds, "h", lambda v: v.__setitem__((3, 5), np.nan)),
+        r"h\[3, 5\] = nan; every value must be finite",
+    ),
+    "negative h": (
+        lambda ds: _set(ds, "h", lambda v: v.__setitem__((3, 5), -0.2)),
+        r"h\[3, 5\] = -0\.2 \(time .*, x .*\); it must be >= 0",
+    ),
+    # Beyond the review's twelve:
+    "inf in r": (
+        lambda ds: _set(ds, "r", lambda v: v.__setitem__((2, -1), np.inf)),
+        r"r\[2, \d+\] = inf; every value must be finite",
+    ),
+    "unknown table": (
+        _edit_problem(lambda p: p.update(wind={"type": "Material"})),
+        r"problem has unknown key 'wind'; allowed: material, inflow, initial",
+    ),
+    "an inflow in the material's place": (
+        _edit_problem(lambda p: p.update(material=p["inflow"])),
+        r"problem\.material\.type = 'ConstantInflow'; allowed: Material",
+    ),
+    "a string for v": (
+        _edit_problem(lambda p: p["material"].update(v="fast")),
+        r"problem\.material: Material\.v = 'fast' is not a number",
+    ),
+    "theta_f edited on a critical pile": (
+        _edit_problem(lambda p: p["material"].update(theta_f=0.8)),
+        r"poured\[\d+\] \(time .*\) = .*, but the problem \(initial pile plus "
+        r"inflow\) gives",
+    ),
+    "the grains scaled": (
+        lambda ds: _set(ds, "h", lambda v: v.__imul__(1.5)),
+        r"total\[\d+\] \(time .*\) = .*, but the sum of r \+ h gives",
+    ),
+    "an event before t = 0": (
+        lambda ds: _set(ds, "event_t", lambda v: v.__setitem__(0, -1.0)),
+        r"event_t\[0\] = -1\.0; times must be >= 0",
+    ),
+    "an unknown method": (
+        lambda ds: ds.attrs.update(method="magic"),
+        r"attribute method = 'magic'; allowed: 'grid', 'exact'",
+    ),
+    "options that are not JSON": (
+        lambda ds: ds.attrs.update(options="{dx: 1"),
+        r"attribute options = '\{dx: 1' is not a JSON object",
+    ),
+    "time reversed": (
+        lambda ds: ds.__setitem__("time", -ds["time"].values[::-1]),
+        r"time\[0\] = .*; times must be >= 0",
+    ),
+}
+
+
+@pytest.mark.parametrize("method", ["grid", "exact"])
+@pytest.mark.parametrize("case", list(EDITS))
+def test_load_refuses_an_edited_file_naming_what_is_wrong(
+    case, method, saved, tmp_path
+):
+    import xarray as xr
+
+    edit, message = EDITS[case]
+    if case == "the grains scaled" and method == "exact":
+        pytest.skip("the exact method's total is an exact integral, not a cell sum")
+    ds = xr.load_dataset(saved[method])
+    if ds.sizes["event"] == 0 and case.startswith(("unknown event", "an event")):
+        pytest.skip("no events to edit")
+    edit(ds)
+    path = tmp_path / "edited.nc"
+    ds.to_netcdf(path)
+    with pytest.raises(ValueError, match=r"cannot load '.*edited\.nc': " + message):
+        io.load(path)
+
+
+def test_load_refuses_data_off_the_stored_grid(saved, tmp_path):
+    import xarray as xr
+
+    ds = xr.load_dataset(saved["grid"])
+    ds.attrs["options"] = json.dumps({**json.loads(ds.attrs["options"]), "dx": 0.1})
+    ds.to_netcdf(tmp_path / "dx.nc")
+    with pytest.raises(
+        ValueError, match=r"x\[\d+\] = .*the grid of options\.dx = 0\.1"
+    ):
+        io.load(tmp_path / "dx.nc")
+    ds = xr.load_dataset(saved["exact"])
+    ds.attrs["options"] = json.dumps({"nx": 7})
+    ds.to_netcdf(tmp_path / "nx.nc")
+    with pytest.raises(ValueError, match=r"options\.nx = 7, but x holds 401 positions"):
+        io.load(tmp_path / "nx.nc")
+
+
+def test_load_refuses_an_exact_run_of_a_grid_only_model(saved, tmp_path):
+    import xarray as xr
+
+    ds = xr.load_dataset(saved["exact"])
+    data = json.loads(ds.attrs["problem"])
+    data["model"] = io.problem_to_json(hf.Problem(model=hf.Model(far_wall=2.0)))
+    data["model"] = json.loads(data["model"])["model"]
+    ds.attrs["problem"] = json.dumps(data)
+    ds.to_netcdf(tmp_path / "silo.nc")
+    with pytest.raises(ValueError, match=r"method = 'exact' with problem\.model = "):
+        io.load(tmp_path / "silo.nc")
+
+
+# Every method, and every Model option on the grid: what heapflow writes it loads.
+ROUND_TRIPS = [
+    (PROBLEMS[1], "exact", {}),
+    (PROBLEMS[2], "exact", {"t_eval": [0.1, 0.3], "nx": 2}),
+    (hf.Problem(inflow=hf.ConstantInflow(r0=0.0)), "exact", {}),  # no events
+    (PROBLEMS[1], "grid", {"scheme": "upwind"}),
+    (PROBLEMS[2], "grid", {"scheme": "muscl"}),
+    (PROBLEMS[2], "grid", {"scheme": "richardson", "t_eval": [0.0, 0.2, 0.45]}),
+    (PROBLEMS[0], "grid", {"inflow": lambda t: 0.1 * (np.asarray(t) < 0.25)}),
+    (hf.Problem(model=hf.Model(exchange="thin", gamma=5.0)), "grid", {}),
+    (hf.Problem(model=hf.Model(velocity="linear", g=10.0)), "grid", {}),
+    (
+        hf.Problem(
+            initial=hf.CriticalPile(d=0.3),
+            model=hf.Model(geometry="axisymmetric", feed_radius=0.2),
+        ),
+        "grid",
+        {},
+    ),
+    (
+        hf.Problem(
+            initial=hf.TablePile(x=(-0.4, 0.0), h=(0.0, 0.2), r=(0.0, 0.05)),
+            model=hf.Model(far_wall=0.5),
+        ),
+        "grid",
+        {},
+    ),
+]
+
+
+@pytest.mark.parametrize(("problem", "method", "kw"), ROUND_TRIPS)
+def test_files_heapflow_writes_load(problem, method, kw, tmp_path):
+    sol = hf.solve(problem, 0.5, method=method, **kw)
+    back = io.load(io.save(sol, tmp_path / "run.nc"))
+    assert back.method == method
+    assert back.problem == sol.problem
+    for name in ("t", "x", "r", "h", "front"):
+        np.testing.assert_array_equal(getattr(back, name), getattr(sol, name))
+    assert back.events == sol.events
+
+
+def test_save_keeps_a_users_part_file_and_leaves_no_temporary(tmp_path, monkeypatch):
+    # save wrote to "<name>.part" and deleted whatever was there.
+    sol = hf.solve(PROBLEMS[0], 0.2, dx=0.02)
+    mine = tmp_path / "run.nc.part"
+    mine.write_text("my half-finished upload")
+    io.save(sol, tmp_path / "run.nc")
+    assert mine.read_text() == "my half-finished upload"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run.nc", "run.nc.part"]
+    umask = os.umask(0o022)
+    os.umask(umask)
+    assert (tmp_path / "run.nc").stat().st_mode & 0o777 == 0o666 & ~umask
+
+    # A write that fails midway: the old file and the user's stay, no temporary.
+    before = (tmp_path / "run.nc").read_bytes()
+    import xarray as xr
+
+    def broken(self, path, *args, **kwargs):
+        Path(path).write_bytes(b"half")
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(xr.Dataset, "to_netcdf", broken)
+    with pytest.raises(ValueError, match=r"run\.nc': No space left on device"):
+        io.save(sol, tmp_path / "run.nc")
+    assert (tmp_path / "run.nc").read_bytes() == before
+    assert mine.read_text() == "my half-finished upload"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run.nc", "run.nc.part"]

@@ -135,8 +135,8 @@ def problem_from_json(text: str) -> Problem:
         raise ValueError(f"problem is not valid JSON ({exc})") from None
     if not isinstance(data, dict):
         raise ValueError(
-            f"problem = {text[:80]!r} is not a JSON object; the tables "
-            f"{', '.join(_SLOTS)} are required"
+            f"problem = {text[:80]!r} is not a JSON object; one with the tables "
+            f"{', '.join(_REQUIRED_SLOTS)} (and optionally model) is required"
         )
     unknown = sorted(set(data) - set(_SLOTS))
     if unknown:
@@ -334,8 +334,9 @@ def _increasing(name: str, values: np.ndarray, strict: bool = True) -> None:
         )
 
 
-def _close(name: str, found, want, rtol: float, what: str) -> None:
-    """Refuse ``found`` != ``want`` beyond ``rtol`` of their largest magnitude."""
+def _close(name: str, found, want, rtol: float, what: str, times=None) -> None:
+    """Refuse ``found`` != ``want`` beyond ``rtol`` of their largest magnitude
+    (naming the worst entry, and its time if ``times`` are given)."""
     found, want = np.asarray(found, float), np.asarray(want, float)
     scale = max(
         float(np.max(np.abs(found), initial=0.0)),
@@ -344,8 +345,9 @@ def _close(name: str, found, want, rtol: float, what: str) -> None:
     err = np.abs(found - want)
     if err.size and float(err.max()) > rtol * scale:
         j = int(np.argmax(err))
+        when = "" if times is None else f" (time {float(times[j])!r})"
         raise ValueError(
-            f"{name}[{j}] = {float(found.flat[j])!r}, but {what} gives "
+            f"{name}[{j}]{when} = {float(found.flat[j])!r}, but {what} gives "
             f"{float(want.flat[j])!r}; the data do not belong to this problem (was "
             "the file edited?)"
         )
@@ -396,6 +398,7 @@ def _check_consistent(
                 stream - stream[0],
                 POURED_RTOL,
                 "the problem's inflow",
+                t,
             )
         else:
             _close(
@@ -404,6 +407,7 @@ def _check_consistent(
                 problem.initial_mass() + stream,
                 POURED_RTOL,
                 "the problem (initial pile plus inflow)",
+                t,
             )
     if {"total", "poured", "mass_defect"} <= set(arrays):
         _close(
@@ -412,11 +416,12 @@ def _check_consistent(
             arrays["total"] - arrays["poured"],
             TOTAL_RTOL,
             "total - poured",
+            t,
         )
     if method == "grid" and "total" in arrays:
         weight = (model.feed_radius - x) * 2.0 * np.pi if cone else np.ones_like(x)
         cells = (r + h) @ weight * options["dx"]
-        _close("total", arrays["total"], cells, TOTAL_RTOL, "the sum of r + h")
+        _close("total", arrays["total"], cells, TOTAL_RTOL, "the sum of r + h", t)
 
 
 def check_dataset(ds) -> None:

@@ -4,7 +4,27 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["check_times"]
+__all__ = ["check_number", "check_times"]
+
+
+def _not_a_number(value) -> bool:
+    """True for the values float() converts but that are no numbers: bools, text."""
+    return isinstance(value, bool | np.bool_ | str | bytes | np.str_ | np.bytes_)
+
+
+def check_number(name: str, value) -> None:
+    """Refuse a bool or a string where a number is expected.
+
+    Raises
+    ------
+    ValueError
+        ``name = value is not a number (a bool)``.
+    """
+    if _not_a_number(value):
+        raise ValueError(
+            f"{name} = {value!r} is not a number (a {type(value).__name__}); "
+            "a finite real is required"
+        )
 
 
 def check_times(t_end, t_eval) -> tuple[float, np.ndarray | None]:
@@ -16,6 +36,12 @@ def check_times(t_end, t_eval) -> tuple[float, np.ndarray | None]:
     ValueError
         Naming the argument, the value and what is allowed.
     """
+    # float() would take True as 1 and "1" as 1.0: a typo, not a time.
+    if _not_a_number(t_end):
+        raise ValueError(
+            f"t_end = {t_end!r} is not a number (a {type(t_end).__name__}); "
+            "t_end > 0 is required"
+        )
     try:
         t_end = float(t_end)
     except (TypeError, ValueError):
@@ -26,6 +52,19 @@ def check_times(t_end, t_eval) -> tuple[float, np.ndarray | None]:
         raise ValueError(f"t_end = {t_end!r}; it must be finite and > 0")
     if t_eval is None:
         return t_end, None
+    if _not_a_number(t_eval):
+        raise ValueError(
+            f"t_eval = {t_eval!r} is not a list of numbers (a "
+            f"{type(t_eval).__name__}); give output times in [0, t_end] = "
+            f"[0, {t_end!r}]"
+        )
+    if not (isinstance(t_eval, np.ndarray) and t_eval.dtype.kind in "fiu"):
+        words = [v for v in np.asarray(t_eval, object).reshape(-1) if _not_a_number(v)]
+        if words:
+            raise ValueError(
+                f"t_eval holds {words[0]!r}, not a number; give output times in "
+                f"[0, t_end] = [0, {t_end!r}]"
+            )
     try:
         te = np.asarray(t_eval, dtype=float).reshape(-1)
     except (TypeError, ValueError):

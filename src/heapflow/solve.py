@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from ._checks import check_number as _check_number
 from ._checks import check_times as _check_times
 from .params import Problem
 from .solution import Solution
@@ -15,6 +16,20 @@ from .solution import Solution
 __all__ = ["METHODS", "solve"]
 
 METHODS = ("grid", "exact")
+
+
+#: The real-valued method options: a bool or a string there is refused (float()
+#: would take True as 1 and "0.01" as 0.01). The integer ones (n_record, nx,
+#: max_events) are checked as integers by their methods, which refuse both.
+NUMERIC_OPTIONS = ("dx", "cfl", "max_cell_updates")
+
+
+def _check_arguments(t_end, t_eval, options: dict) -> tuple[float, Any]:
+    """The front door's checks of the time span and the numeric options."""
+    for name in NUMERIC_OPTIONS:
+        if name in options:
+            _check_number(name, options[name])
+    return _check_times(t_end, t_eval)
 
 
 def _check_exact_model(problem: Problem) -> None:
@@ -62,10 +77,19 @@ def solve(
     Returns
     -------
     Solution
+
+    Raises
+    ------
+    ValueError
+        For a bad argument, naming it: ``t_end``, ``t_eval`` and the numeric
+        options (``dx``, ``cfl``, ``max_cell_updates``; the integers
+        ``n_record``, ``nx``, ``max_events``) must be numbers, so a bool or a
+        string (``t_end="1"``, ``t_end=True``) is refused; each method then
+        checks the ranges.
     """
     if not isinstance(problem, Problem):
         raise ValueError(f"problem = {problem!r}; a heapflow.Problem is required")
-    t_end, te = _check_times(t_end, t_eval)
+    t_end, te = _check_arguments(t_end, t_eval, options)
     if method == "grid":
         from .grid.solver import GRID_OPTIONS, solve_grid
 

@@ -380,3 +380,21 @@ def test_save_keeps_a_users_part_file_and_leaves_no_temporary(tmp_path, monkeypa
     assert (tmp_path / "run.nc").read_bytes() == before
     assert mine.read_text() == "my half-finished upload"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run.nc", "run.nc.part"]
+
+
+def test_a_loaded_exact_solution_says_how_to_get_dense_output_again(saved):
+    # It said "method = 'exact' has no dense output; use method='exact'".
+    back = io.load(saved["exact"])
+    with pytest.raises(ValueError, match=r"read from a file") as info:
+        back.sol(0.25)
+    message = str(info.value)
+    assert "use method='exact'" not in message
+    assert "heapflow.solve(sol.problem, t_end, method='exact')" in message
+    # The advice works: the stored problem, solved again, has the stored samples.
+    again = hf.solve(back.problem, float(back.t[-1]), method="exact")
+    r, h = again.sol(float(back.t[50]))
+    np.testing.assert_allclose(h(back.x), back.h[50], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(r(back.x), back.r[50], rtol=0, atol=1e-12)
+    grid = hf.solve(back.problem, 0.2, dx=0.02)
+    with pytest.raises(ValueError, match=r"method = 'grid' has no dense output"):
+        grid.sol(0.1)

@@ -75,10 +75,29 @@ class Solution:
 
     def sol(self, t: float) -> tuple[PiecewiseLinear, PiecewiseLinear]:
         """The exact state ``(r, h)`` at any time 0 <= t <= t_end (exact method
-        only), also between or beyond the ``t_eval`` times; a ValueError outside."""
+        only), also between or beyond the ``t_eval`` times; a ValueError outside.
+
+        Raises
+        ------
+        ValueError
+            Outside [0, t_end]; for the grid method, which has no dense output;
+            and for an exact solution without it (one read by
+            :func:`heapflow.io.load`, whose file holds samples at the output
+            times only).
+        """
         if self.dense is None:
+            if self.method == "exact":
+                raise ValueError(
+                    "this exact Solution has no dense output: it was read from a "
+                    "file or dataset (heapflow.io.load, heapflow.io.from_dataset), "
+                    "which holds samples at its output times only; solve the "
+                    "stored problem again, "
+                    "heapflow.solve(sol.problem, t_end, method='exact'), for dense "
+                    "output"
+                )
             raise ValueError(
-                f"method = {self.method!r} has no dense output; use method='exact'"
+                f"method = {self.method!r} has no dense output; solve with "
+                "method='exact' for it"
             )
         return self.dense(t)
 

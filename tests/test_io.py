@@ -263,19 +263,25 @@ EDITS = {
 }
 
 
-@pytest.mark.parametrize("method", ["grid", "exact"])
-@pytest.mark.parametrize("case", list(EDITS))
+# The exact method's total is an exact integral of its piecewise-linear state,
+# not a sum over the output samples, so scaling h is found on the grid only.
+EDIT_CASES = [
+    (case, method)
+    for case in EDITS
+    for method in ("grid", "exact")
+    if (case, method) != ("the grains scaled", "exact")
+]
+
+
+@pytest.mark.parametrize(("case", "method"), EDIT_CASES)
 def test_load_refuses_an_edited_file_naming_what_is_wrong(
     case, method, saved, tmp_path
 ):
     import xarray as xr
 
     edit, message = EDITS[case]
-    if case == "the grains scaled" and method == "exact":
-        pytest.skip("the exact method's total is an exact integral, not a cell sum")
     ds = xr.load_dataset(saved[method])
-    if ds.sizes["event"] == 0 and case.startswith(("unknown event", "an event")):
-        pytest.skip("no events to edit")
+    assert ds.sizes["event"] > 0  # "unknown event kind" edits the first one
     edit(ds)
     path = tmp_path / "edited.nc"
     ds.to_netcdf(path)

@@ -4,6 +4,8 @@ xarray is imported inside the functions, so ``import heapflow`` stays light. The
 problem is stored as a JSON string attribute ``problem`` (one table per dataclass,
 ``{"material": {...}, "inflow": {"type": ..., ...}, "initial": {...}}``) from which
 :func:`problem_from_json` rebuilds the identical frozen :class:`~heapflow.Problem`.
+:func:`load` and :func:`from_dataset` check what they read (:func:`check_dataset`):
+a file heapflow could not have written is a ValueError naming what is wrong.
 """
 
 from __future__ import annotations
@@ -23,7 +25,6 @@ from .solution import Solution
 from .solve import METHODS
 
 __all__ = [
-    "POURED_RTOL",
     "check_dataset",
     "from_dataset",
     "load",
@@ -266,9 +267,11 @@ _DIMS = {
 _DIAGNOSTICS = ("wall_height", "total", "poured", "mass_defect")
 _ATTRS = ("problem", "method", "options", "stats", "status", "message")
 
-#: Relative tolerance of the consistency checks against the stored problem. The
-#: solvers' own round-off is 1e-14 (grains poured, summed over up to 1e6 steps);
-#: the grid solver itself accepts its initial pile to 1e-9.
+#: Relative tolerance of the grains poured against the stored problem. Files
+#: heapflow wrote agree to 1.4e-14 at most (275 files: both methods, every scheme
+#: and Model option); the grid solver itself accepts its initial pile to 1e-9, and
+#: the sum over steps may grow with their number. An edited v or inflow is off by
+#: far more.
 POURED_RTOL = 1e-6
 #: Relative tolerance of the grid's total against its r, h (a sum in another order).
 TOTAL_RTOL = 1e-9
@@ -356,16 +359,8 @@ def _close(name: str, found, want, rtol: float, what: str, times=None) -> None:
 def _check_consistent(
     problem: Problem, method: str, options: dict, arrays: dict
 ) -> None:
-    """What the stored problem and options fix about the data, checked to round-off.
-
-    - the grid of x: the grid method's cell centres -(n - i - 1/2) dx of the
-      stored ``dx``; the exact method's ``nx`` equally spaced points ending at 0;
-    - ``poured``: the grains initially present plus ``problem.poured(t)`` (only the
-      increments on the cone, whose initial volume the grid sums over its cells;
-      not checked for a callable inflow, which the stored problem only sketches);
-    - ``mass_defect`` = ``total`` - ``poured``; for the grid method, ``total`` is
-      the sum of its cells' r + h (times 2 pi rho on the cone).
-    """
+    """What the stored problem and options fix about the data, checked to
+    round-off (the last item of :func:`check_dataset`)."""
     t, x, r, h = (arrays[k] for k in ("time", "x", "r", "h"))
     model = problem.model
     cone = model.geometry == "axisymmetric"
@@ -424,17 +419,36 @@ def _check_consistent(
         _close("total", arrays["total"], cells, TOTAL_RTOL, "the sum of r + h", t)
 
 
-def check_dataset(ds) -> None:
+def check_dataset(ds) -> Problem:
     """Refuse a dataset :func:`to_dataset` could not have written.
 
-    Checked: every variable and attribute is present; each variable has the dims
-    heapflow writes (``r``, ``h``: (time, x); so a transposed array is refused);
-    the numbers are finite, r and h >= 0 (to round-off), time >= 0 and x <= 0
-    strictly increasing, events with known kinds at sorted times >= 0; the stored
-    problem rebuilds (:func:`problem_from_json`); method is "grid" or "exact" (the
-    latter with the paper's model); options and stats are JSON objects; and the
-    data agree with the problem and options (:func:`_check_consistent`). What a
-    file does not fix, e.g. v_u, cannot be checked.
+    Checked, in this order:
+
+    - every variable and attribute :func:`to_dataset` writes is present (the
+      diagnostics ``wall_height``, ``total``, ``poured``, ``mass_defect`` may be
+      absent), each with the dims heapflow writes (``r``, ``h``: (time, x), so a
+      transposed array is refused);
+    - the numbers are finite; r, h >= 0 (down to -1e-9 of their largest value,
+      round-off); time >= 0 and x <= 0, both strictly increasing; event kinds
+      are :class:`~heapflow.EventKind` names, event times >= 0 and sorted;
+    - the attributes: method is "grid" or "exact"; the problem rebuilds
+      (:func:`problem_from_json`), with the paper's model for "exact"; options
+      and stats are JSON objects; status is an integer, message a string;
+    - the data against the problem and options, to round-off: x is the grid of
+      ``options.dx`` (cell centres -(n - i - 1/2) dx; grid) or ``options.nx``
+      equally spaced points ending at 0 (exact); ``poured`` is the initial pile
+      plus ``problem.poured(time)`` [POURED_RTOL] (on the cone only its
+      increments, as the grid sums the initial volume over its cells; not with
+      a callable inflow, which the stored problem only sketches);
+      ``mass_defect`` is ``total - poured``; for the grid method ``total`` is the
+      sum over the cells of r + h (times 2 pi rho on the cone) times dx.
+
+    What the stored data do not fix, e.g. v_u, cannot be checked.
+
+    Returns
+    -------
+    Problem
+        The stored problem.
 
     Raises
     ------
@@ -512,6 +526,7 @@ def check_dataset(ds) -> None:
             f"attribute message = {ds.attrs['message']!r}; a string is required"
         )
     _check_consistent(problem, method, options, arrays)
+    return problem
 
 
 def from_dataset(ds) -> Solution:
@@ -524,7 +539,7 @@ def from_dataset(ds) -> Solution:
     ValueError
         For a dataset heapflow could not have written, naming what is wrong.
     """
-    check_dataset(ds)
+    problem = check_dataset(ds)
     events = tuple(
         Event(t=float(t), x=float(x), kind=EventKind[str(k)], label=str(lab))
         for t, x, k, lab in zip(
@@ -544,7 +559,7 @@ def from_dataset(ds) -> Solution:
         front=ds["front"].values,
         events=events,
         diagnostics=diag,
-        problem=problem_from_json(ds.attrs["problem"]),
+        problem=problem,
         method=str(ds.attrs["method"]),
         options=json.loads(ds.attrs["options"]),
         status=int(ds.attrs["status"]),

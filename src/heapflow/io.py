@@ -291,9 +291,8 @@ def _numbers(ds, name: str) -> np.ndarray:
     if values.dtype.kind not in "fiu":
         raise ValueError(f"{name} holds {values.dtype} values; numbers are required")
     values = values.astype(float, copy=False)
-    bad = ~np.isfinite(values)
-    if bad.any():
-        at = tuple(int(i) for i in np.argwhere(bad)[0])
+    if not np.isfinite(values).all():
+        at = tuple(int(i) for i in np.argwhere(~np.isfinite(values))[0])
         raise ValueError(
             f"{name}{list(at)} = {float(values[at])!r}; every value must be finite"
         )
@@ -481,8 +480,8 @@ def check_dataset(ds) -> Problem:
     _increasing("x", x)
     for name in ("r", "h"):
         values = arrays[name]
-        floor = -NEGATIVE_RTOL * max(float(np.max(np.abs(values))), 0.0)
-        if values.min() < floor:
+        low, high = float(values.min()), float(values.max())
+        if low < -NEGATIVE_RTOL * max(high, -low):
             at = np.unravel_index(int(np.argmin(values)), values.shape)
             raise ValueError(
                 f"{name}[{int(at[0])}, {int(at[1])}] = {float(values[at])!r} "

@@ -1,7 +1,8 @@
 """The claims of docs/open_questions.md, measured by examples/open_questions.py.
 
 The script runs in fast mode (HEAPFLOW_FAST=1: coarse grids, shorter runs, no
-figures); every number quoted in the page is checked here at that resolution.
+figures); each claim of the page is checked here at that resolution, against a
+closed form or between two resolutions (no stored expected outputs).
 """
 
 from __future__ import annotations
@@ -14,7 +15,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-SCRIPT = Path(__file__).resolve().parent.parent / "examples" / "open_questions.py"
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+SCRIPT = EXAMPLES / "open_questions.py"
+VR_SCRIPT = EXAMPLES / "open_questions_vr.py"
 
 
 @pytest.fixture(scope="module")
@@ -63,15 +66,50 @@ def test_front_and_slope_laws_thick_vs_thin(exchange):
         assert s["mass_defect"] < 1e-10
 
 
-def test_velocity_law(oq):
-    res = oq.study_velocity()
-    const, lin = res["constant"], res["linear"]
-    # v(r) = g r / 2: the front law is still the square root of conservation ...
-    assert lin["front_exponent"] == pytest.approx(0.5, abs=0.02)
-    # ... but the slope relaxes much faster and layering survives.
-    assert lin["slope_exponent"] < const["slope_exponent"] - 0.5
-    assert abs(lin["final_slope"] - 0.5) < abs(const["final_slope"] - 0.5) / 5
-    assert np.isfinite(lin["layer_period"])
+@pytest.fixture(scope="module")
+def velocity(oq):
+    return oq.study_velocity_convergence()
+
+
+def test_velocity_convergence(velocity):
+    """v(r) = g r / 2: only what converges is claimed (docs/open_questions.md 2).
+
+    Checked between the two finest coarse cell sizes, not against stored numbers;
+    the front's corners (layers) are reported by the script, not asserted.
+    """
+    lin, const = velocity["linear"], velocity["constant"]
+    assert [r["dx"] for r in lin] == sorted(velocity["dx"], reverse=True)
+    coarse, fine = lin[-2], lin[-1]
+    # The front law is the square root of conservation, and does not move with dx.
+    for row in (coarse, fine):
+        assert row["front_exponent"] == pytest.approx(0.5, abs=0.02)
+    assert abs(fine["front_exponent"] - coarse["front_exponent"]) < 0.01
+    # The slope at t_end is theta_f to well within what constant v reaches ...
+    assert abs(fine["final_slope"] - coarse["final_slope"]) < 1e-3
+    deficit = 0.5 - fine["final_slope"]
+    assert abs(deficit) < (0.5 - const[-1]["final_slope"]) / 50
+    # ... and the pile converges in L1, if slowly: each halving of dx moves h(t_end)
+    # less than the one before, and so does h(0, t_end).
+    assert fine["l1_to_previous"] < coarse["l1_to_previous"] < 0.05
+    steps = np.abs(np.diff([r["wall_height"] for r in lin]))
+    assert steps[-1] < steps[-2]
+    # Constant v (the reference): h(t_end) agrees to 1e-3 of the pile between runs.
+    assert const[-1]["l1_to_previous"] < 1e-3
+    for row in (*lin, *const):
+        assert row["mass_defect"] < 1e-10
+
+
+def test_velocity_script_tables(velocity):
+    """examples/open_questions_vr.py prints one row per run in each table."""
+    spec = importlib.util.spec_from_file_location("open_questions_vr", VR_SCRIPT)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    n_cols = mod.CONVERGENCE.splitlines()[0].count("|")
+    for key in ("linear", "constant"):
+        for row in velocity[key]:
+            for text in (mod.convergence_row(key, row), mod.corners_row(key, row)):
+                assert text.startswith(f"| {key} | {row['dx']:g} |")
+                assert text.count("|") == n_cols
 
 
 def test_cone_against_1d(oq):
@@ -83,12 +121,39 @@ def test_cone_against_1d(oq):
     assert geo["slope_exponent"] == pytest.approx(-2.0 / 3.0, abs=0.05)
 
 
-def test_silo(oq):
-    silo = oq.study_silo()
-    assert silo["rise_rate"] == pytest.approx(silo["rise_rate_law"], rel=0.05)
-    assert silo["mean_slope"] == pytest.approx(silo["mean_slope_law"], rel=0.02)
-    # The sawtooth: the grid keeps the closed-form wall height to half a jump.
-    assert silo["wall_error"] < 0.6 * silo["jump"]
+@pytest.fixture(scope="module")
+def silo(oq):
+    return oq.study_silo()
+
+
+def test_silo_exact_means(silo):
+    """The exact solver's mean rise and mean slope over a period are the closed
+    form's, v r0 / L and theta_f - v r0 / (v_u L) (docs/beyond.md 3.4)."""
+    assert silo["rise_rate"] == pytest.approx(silo["rise_rate_law"], abs=1e-6)
+    assert silo["mean_slope"] == pytest.approx(silo["mean_slope_law"], abs=1e-6)
+    assert silo["rise_rate_closed_form"] == pytest.approx(
+        silo["rise_rate_law"], abs=1e-12
+    )
+    # Gain 1: H0(t) = H0(t - P) + r0 / k, and the exact h is the closed form's.
+    assert silo["delay_error"] < 1e-12
+    assert silo["exact_vs_closed_form"] < 1e-10
+    # A least-squares line through the sawtooth is not the mean rise.
+    assert abs(silo["rise_fit_closed_form"] - silo["rise_rate_law"]) > 1e-3
+
+
+def test_silo_grid_converges_to_exact(silo):
+    """The grid's means tend to the exact ones, and its sawtooth's damping to 0."""
+    grid = silo["grid"]
+    assert [g["n_cells"] for g in grid] == sorted(g["n_cells"] for g in grid)
+    err_slope = [abs(g["mean_slope"] - silo["mean_slope"]) for g in grid]
+    err_rise = [abs(g["rise_rate"] - silo["rise_rate"]) for g in grid]
+    ratio = [g["sawtooth_ratio"] for g in grid]
+    assert err_slope[-1] < err_slope[0] / 2 and err_slope[-1] < 1e-3
+    assert err_rise[-1] < err_rise[0] / 2 and err_rise[-1] < 1e-3
+    assert ratio[0] < ratio[-1] < 1.0
+    # The grid keeps the closed-form wall height to half a jump (a smeared step).
+    for g in grid:
+        assert g["wall_error"] < 0.6 * silo["jump"]
 
 
 def test_script_runs_fast():

@@ -1,0 +1,84 @@
+"""Convergence in dx of the v(r) = g r / 2 pile (docs/open_questions.md, section 2).
+
+Runs :func:`open_questions.study_velocity_convergence` (v(r) with g = 2 v / r0, and
+constant v for reference, t_end = 60) at halving cell sizes and prints two Markdown
+tables, one row per run as it finishes:
+
+1. h(0, t_end), the rolling mass at t_end and its min / max / time mean on
+   [t_end / 2, t_end], beta, alpha, the slope at t_end, and the L1 distance of
+   h(t_end) to the previous dx relative to the pile;
+2. the front's corners: on t <= 15 (count, median spacing) with the front's
+   undulation there, and on [20, t_end] (count, median spacing in x and t, where).
+
+Run:  python examples/open_questions_vr.py          (dx = 0.01 ... 0.000625)
+      python examples/open_questions_vr.py --fast   (dx = 0.02, 0.01, 0.005)
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+CONVERGENCE = (
+    "| model | dx | h(0, 60) | rolling mass at 60 | rolling mass on [30, 60]: "
+    "min / max / mean | beta | alpha | slope at 60 | L1(h(60)) to previous dx |\n"
+    "|---|---|---|---|---|---|---|---|---|"
+)
+CORNERS = (
+    "| model | dx | corners on t <= 15 | median spacing | undulation on [4, 15] "
+    "| corners on [20, 60] | median spacing in x | in t | where |\n"
+    "|---|---|---|---|---|---|---|---|---|"
+)
+
+
+def convergence_row(key: str, row: dict) -> str:
+    """Row of table 1."""
+    return (
+        f"| {key} | {row['dx']:g} | {row['wall_height']:.4f} "
+        f"| {row['rolling_mass']:.4f} | {row['rolling_min']:.4f} / "
+        f"{row['rolling_max']:.4f} / {row['rolling_mean']:.4f} "
+        f"| {row['front_exponent']:.4f} | {row['slope_exponent']:.2f} "
+        f"| {row['final_slope']:.6f} | {row['l1_to_previous']:.2e} |"
+    )
+
+
+def corners_row(key: str, row: dict) -> str:
+    """Row of table 2."""
+    where = ", ".join(f"{x:.3f}" for x in row["late_corners"])
+    return (
+        f"| {key} | {row['dx']:g} | {len(row['early_corners'])} "
+        f"| {row['layer_period']:.3f} | {row['undulation']:.2e} "
+        f"| {len(row['late_corners'])} | {row['late_spacing']:.4f} "
+        f"| {row['late_interval']:.2f} | {where} |"
+    )
+
+
+def main(argv: list[str] | None = None) -> dict:
+    """Run the study (coarse with --fast) and print its tables."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--fast", action="store_true", help="coarse dx (the tests)")
+    args = ap.parse_args(argv)
+    if args.fast:
+        os.environ["HEAPFLOW_FAST"] = "1"
+    import open_questions as oq
+
+    rows = []
+
+    def report(key, row):
+        rows.append((key, row))
+        print(convergence_row(key, row), flush=True)
+
+    print(CONVERGENCE, flush=True)
+    res = oq.study_velocity_convergence(report=report)
+    print("\n" + CORNERS)
+    for key, row in rows:
+        print(corners_row(key, row))
+    return res
+
+
+if __name__ == "__main__":
+    main()

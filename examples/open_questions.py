@@ -126,6 +126,26 @@ def _corners(
     return kinks(tr, fr, rel_tol=0.05, window=max(4, tr.size // 40))
 
 
+def _speedups(sol: hf.Solution, corners: list[tuple[float, float]]) -> float:
+    """Fraction of the corners at which the front speeds up [-] (NaN if none).
+
+    The speeds are least-squares lines through the recorded front over 0.4 T on
+    each side of the corner. At the thick-flow layers the front slows down at
+    every corner (0); an undulation speeds up at about half of them.
+    """
+    if not corners:
+        return float("nan")
+    tr, fr = sol.stats["record_t"], sol.stats["record_front"]
+    ups = 0
+    for tc, _ in corners:
+        before = (tr > tc - 0.4) & (tr < tc)
+        after = (tr > tc) & (tr < tc + 0.4)
+        s_before = abs(np.polyfit(tr[before], fr[before], 1)[0])
+        s_after = abs(np.polyfit(tr[after], fr[after], 1)[0])
+        ups += s_after > s_before
+    return ups / len(corners)
+
+
 def _spacing(corners: list[tuple[float, float]], axis: int = 1) -> float:
     """Median spacing of the corners in x (axis 1) or t (axis 0); NaN if < 3."""
     c = np.array([c[axis] for c in corners])
@@ -221,10 +241,13 @@ def study_velocity_convergence(
     t_end, the :func:`_summary` numbers (beta, alpha, the slope at t_end, ...),
     the front's corners on t <= 15 (``early_corners``, their median spacing
     ``layer_period``) and on [LATE, t_end] (``late_corners``, ``late_spacing`` in x,
-    ``late_interval`` in t), the front's ``undulation`` on [4, 15], the rolling
+    ``late_interval`` in t), the fraction ``early_speedups`` of the early corners
+    where the front speeds up, the front's ``undulation`` on [4, 15], the rolling
     mass's min, max and time mean on [t_end / 2, t_end] (``rolling_min``, ...), and
     from the second dx on ``l1_to_previous``, the L1 distance of h(t_end) to the
-    run before it relative to the pile. ``report(key, row)`` is called after each.
+    run before it relative to the pile; and the series ``record_t``,
+    ``record_front`` (the recorded front) and ``rolling_t``, ``rolling`` (the rolling
+    mass on [t_end / 2, t_end]). ``report(key, row)`` is called after each run.
 
     Returns
     -------
@@ -252,12 +275,17 @@ def study_velocity_convergence(
                 rolling_max=float(rolling.max()),
                 rolling_mean=float(np.trapezoid(rolling, late.t) / np.ptp(late.t)),
                 early_corners=[x for _, x in early],
+                early_speedups=_speedups(sol, early),
                 late_corners=[x for _, x in late_c],
                 late_spacing=_spacing(late_c),
                 late_interval=_spacing(late_c, axis=0),
                 undulation=_undulation(sol),
                 l1_to_previous=float("nan") if prev is None else _l1_between(prev, sol),
                 cpu_time=float(sol.stats["cpu_time"]),
+                record_t=sol.stats["record_t"],
+                record_front=sol.stats["record_front"],
+                rolling_t=late.t,
+                rolling=rolling,
             )
             out[key].append(row)
             if report is not None:

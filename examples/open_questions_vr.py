@@ -29,9 +29,10 @@ CONVERGENCE = (
     "|---|---|---|---|---|---|---|---|---|"
 )
 CORNERS = (
-    "| model | dx | corners on t <= 15 | median spacing | undulation on [4, 15] "
-    "| corners on [20, 60] | median spacing in x | in t | where |\n"
-    "|---|---|---|---|---|---|---|---|---|"
+    "| model | dx | corners on t <= 15 | median spacing | of which the front "
+    "speeds up | undulation on [4, 15] | corners on [20, 60] | median spacing in x "
+    "| in t | where |\n"
+    "|---|---|---|---|---|---|---|---|---|---|"
 )
 
 
@@ -51,7 +52,8 @@ def corners_row(key: str, row: dict) -> str:
     where = ", ".join(f"{x:.3f}" for x in row["late_corners"])
     return (
         f"| {key} | {row['dx']:g} | {len(row['early_corners'])} "
-        f"| {row['layer_period']:.3f} | {row['undulation']:.2e} "
+        f"| {row['layer_period']:.3f} | {row['early_speedups']:.2f} "
+        f"| {row['undulation']:.2e} "
         f"| {len(row['late_corners'])} | {row['late_spacing']:.4f} "
         f"| {row['late_interval']:.2f} | {where} |"
     )
@@ -77,7 +79,38 @@ def main(argv: list[str] | None = None) -> dict:
     print("\n" + CORNERS)
     for key, row in rows:
         print(corners_row(key, row))
+    if not args.fast:
+        figure(res)
     return res
+
+
+def figure(res: dict) -> Path:  # pragma: no cover - drawn by the full run only
+    """docs/img/oq_vr_convergence.png: the v(r) front (less 0.43 sqrt(t)) and the
+    rolling mass at each dx, constant v at the finest for reference."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    out = Path(__file__).resolve().parent.parent / "docs" / "img"
+    out.mkdir(parents=True, exist_ok=True)
+    fig, axs = plt.subplots(2, 1, figsize=(8, 6.5), sharex=True)
+    rows = [("linear", r) for r in res["linear"]] + [("constant", res["constant"][-1])]
+    for key, row in rows:
+        ls = "k:" if key == "constant" else "-"
+        label = f"{'v(r)' if key == 'linear' else 'constant v'}, dx = {row['dx']:g}"
+        t = row["record_t"]
+        axs[0].plot(t, row["record_front"] + 0.43 * np.sqrt(t), ls, lw=0.8, label=label)
+        axs[1].plot(row["rolling_t"], row["rolling"], ls, lw=0.8, label=label)
+    axs[0].set(ylabel="x_f + 0.43 sqrt(t) [L]", title="front, less its sqrt(t) trend")
+    axs[1].set(xlabel="t [T]", ylabel="rolling mass [L^2]", xlim=(0, 60))
+    axs[1].legend(fontsize=7, ncol=2)
+    fig.tight_layout()
+    path = out / "oq_vr_convergence.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
 
 
 if __name__ == "__main__":

@@ -104,12 +104,13 @@ def test_velocity_script_tables(velocity):
     spec = importlib.util.spec_from_file_location("open_questions_vr", VR_SCRIPT)
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
-    n_cols = mod.CONVERGENCE.splitlines()[0].count("|")
+    tables = ((mod.CONVERGENCE, mod.convergence_row), (mod.CORNERS, mod.corners_row))
     for key in ("linear", "constant"):
         for row in velocity[key]:
-            for text in (mod.convergence_row(key, row), mod.corners_row(key, row)):
+            for header, fmt in tables:
+                text = fmt(key, row)
                 assert text.startswith(f"| {key} | {row['dx']:g} |")
-                assert text.count("|") == n_cols
+                assert text.count("|") == header.splitlines()[0].count("|")
 
 
 def test_cone_against_1d(oq):

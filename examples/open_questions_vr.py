@@ -36,14 +36,22 @@ CORNERS = (
 )
 
 
+#: How the tables name the two models of the study.
+LABELS = {"linear": "v(r)", "constant": "constant v"}
+
+
+def _l1(value: float) -> str:
+    return "-" if value != value else f"{value:.2e}"  # NaN: the first dx
+
+
 def convergence_row(key: str, row: dict) -> str:
     """Row of table 1."""
     return (
-        f"| {key} | {row['dx']:g} | {row['wall_height']:.4f} "
+        f"| {LABELS[key]} | {row['dx']:g} | {row['wall_height']:.4f} "
         f"| {row['rolling_mass']:.4f} | {row['rolling_min']:.4f} / "
         f"{row['rolling_max']:.4f} / {row['rolling_mean']:.4f} "
         f"| {row['front_exponent']:.4f} | {row['slope_exponent']:.2f} "
-        f"| {row['final_slope']:.6f} | {row['l1_to_previous']:.2e} |"
+        f"| {row['final_slope']:.6f} | {_l1(row['l1_to_previous'])} |"
     )
 
 
@@ -51,7 +59,7 @@ def corners_row(key: str, row: dict) -> str:
     """Row of table 2."""
     where = ", ".join(f"{x:.3f}" for x in row["late_corners"])
     return (
-        f"| {key} | {row['dx']:g} | {len(row['early_corners'])} "
+        f"| {LABELS[key]} | {row['dx']:g} | {len(row['early_corners'])} "
         f"| {row['layer_period']:.3f} | {row['early_speedups']:.2f} "
         f"| {row['undulation']:.2e} "
         f"| {len(row['late_corners'])} | {row['late_spacing']:.4f} "

@@ -109,7 +109,7 @@ def test_velocity_script_tables(velocity):
         for row in velocity[key]:
             for header, fmt in tables:
                 text = fmt(key, row)
-                assert text.startswith(f"| {key} | {row['dx']:g} |")
+                assert text.startswith(f"| {mod.LABELS[key]} | {row['dx']:g} |")
                 assert text.count("|") == header.splitlines()[0].count("|")
 
 

@@ -201,6 +201,32 @@ def study_exchange() -> dict[str, dict[str, float]]:
     return out
 
 
+def thin_runs() -> tuple[tuple[float, float], ...]:
+    """(t_end [T], dx [L]) of the thin-flow transient study (coarse in fast mode)."""
+    if fast():
+        return ((60.0, 0.02), (60.0, 0.01), (200.0, 0.02))
+    return ((60.0, 0.01), (60.0, 0.0025), (200.0, 0.01), (600.0, 0.01))
+
+
+def study_thin_transient() -> list[dict[str, float]]:
+    """Thin flow at several t_end and dx: its exponents are transients.
+
+    One row per (t_end, dx) of :func:`thin_runs`: the :func:`_summary` numbers and
+    ``late_front_exponent``, beta fitted over the last factor of 2 in time only.
+    """
+    out = []
+    for t_end, dx in thin_runs():
+        sol = _run(hf.Model(exchange="thin", gamma=GAMMA), t_end, dx)
+        row = _summary(sol)
+        row.update(
+            t_end=t_end,
+            dx=dx,
+            late_front_exponent=_power(sol.t, -_bulk_front(sol), t_end / 2.0),
+        )
+        out.append(row)
+    return out
+
+
 def rolling_mass(sol: hf.Solution, j: int = -1) -> float:
     """Grains rolling at output time j: the integral of r over x [L^2]."""
     return float(np.sum(sol.r[j]) * (sol.x[1] - sol.x[0]))
@@ -487,6 +513,10 @@ def main() -> dict:
     unless fast. Section 2's convergence study: ``examples/open_questions_vr.py``."""
     res = {
         "exchange": study_exchange(),
+        "thin_transient": {
+            f"t_end = {r['t_end']:g}, dx = {r['dx']:g}": r
+            for r in study_thin_transient()
+        },
         "geometry": study_geometry(),
         "silo": study_silo(),
     }

@@ -66,6 +66,22 @@ def test_front_and_slope_laws_thick_vs_thin(exchange):
         assert s["mass_defect"] < 1e-10
 
 
+def test_thin_exponents_are_transients(oq):
+    """Thin flow: beta depends on t_end, not on dx, and rises towards 1/2 while the
+    slope at t_end climbs towards theta_f (docs/open_questions.md 1)."""
+    rows = {(r["t_end"], r["dx"]): r for r in oq.study_thin_transient()}
+    (t_a, dx_coarse), (_, dx_fine), (t_b, _) = oq.thin_runs()
+    short, short_fine, long = (
+        rows[t_a, dx_coarse],
+        rows[t_a, dx_fine],
+        rows[t_b, dx_coarse],
+    )
+    assert abs(short["front_exponent"] - short_fine["front_exponent"]) < 0.01
+    assert long["front_exponent"] > short["front_exponent"] + 0.02
+    assert long["late_front_exponent"] > long["front_exponent"]
+    assert short["final_slope"] < long["final_slope"] < 0.5
+
+
 @pytest.fixture(scope="module")
 def velocity(oq):
     return oq.study_velocity_convergence()

@@ -509,14 +509,11 @@ def _figures(res: dict) -> None:  # pragma: no cover - drawn by main only
 
 
 def main() -> dict:
-    """Run the studies of sections 1, 3 and 4; print their numbers; draw the figures
-    unless fast. Section 2's convergence study: ``examples/open_questions_vr.py``."""
+    """Run the studies of sections 1, 3 and 4 (the thin-flow transients unless fast);
+    print their numbers; draw the figures unless fast. Section 2's convergence
+    study: ``examples/open_questions_vr.py``."""
     res = {
         "exchange": study_exchange(),
-        "thin_transient": {
-            f"t_end = {r['t_end']:g}, dx = {r['dx']:g}": r
-            for r in study_thin_transient()
-        },
         "geometry": study_geometry(),
         "silo": study_silo(),
     }
@@ -527,7 +524,12 @@ def main() -> dict:
             print(
                 "   ", {k: v for k, v in row.items() if not isinstance(v, np.ndarray)}
             )
-    if not fast():
+    if not fast():  # the tests run study_thin_transient themselves
+        res["thin_transient"] = {
+            f"t_end = {r['t_end']:g}, dx = {r['dx']:g}": r
+            for r in study_thin_transient()
+        }
+        print("thin_transient", res["thin_transient"])
         t_end = 200.0
         res["profiles"] = {
             "thick, constant v": _run(hf.Model(), t_end, 0.005, n=6),

@@ -160,3 +160,47 @@ def test_window_slopes_are_the_least_squares_lines_of_each_window(m):
     np.testing.assert_allclose(s, want, rtol=1e-12, atol=1e-12 * np.abs(want).max())
     # A window of one repeated time has no slope: 0, as _line gives.
     assert D._window_slopes(np.zeros(5), np.arange(5.0), 3).tolist() == [0.0] * 3
+
+
+@pytest.mark.parametrize("m", [5, 65, 301])
+def test_window_slopes_from_running_sums_are_the_least_squares_lines(m, monkeypatch):
+    """Beyond _DIRECT_WORK elements the window slopes come from running sums (O(n)
+    work and memory); forced here on a short signal, they are _line's slopes to
+    1e-9 of the largest, on uneven times and a rough signal with a trend."""
+    monkeypatch.setattr(D, "_DIRECT_WORK", 0)
+    rng = np.random.default_rng(m)
+    t = 100.0 + np.sort(rng.uniform(0.0, 50.0, 6000))
+    y = 5.0 * t + np.cumsum(rng.normal(size=t.size))
+    s = D._window_slopes(t, y, m)
+    assert s.shape == (t.size - m + 1,)
+    idx = np.unique(np.linspace(0, s.size - 1, 400).astype(int))
+    want = np.array([D._line(t[i : i + m], y[i : i + m])[0] for i in idx])
+    np.testing.assert_allclose(s[idx], want, rtol=0, atol=1e-9 * np.abs(want).max())
+    assert D._window_slopes(np.zeros(2 * m), np.arange(2.0 * m), m).tolist() == [
+        0.0
+    ] * (m + 1)
+
+
+def _noisy_corners(n: int):
+    t = np.linspace(0.0, 10.0, n)
+    y = np.minimum(-t, -0.25 * t - 3.0) + 0.5 * np.maximum(0.0, t - 7.3)
+    return t, y + 1e-4 * np.random.default_rng(n).normal(size=n)
+
+
+def test_kinks_memory_is_linear_in_the_number_of_samples():
+    """The fits of kinks (windows of n // 50 samples) once held n x n/50 arrays:
+    30k samples took 305 MB, 200k would take 6 GB per array. Now the peak of
+    Python-side allocations is a few dozen floats per sample, and 4x the samples
+    take about 4x the memory (not 16x); the corners are still found."""
+    import tracemalloc
+
+    peaks = {}
+    for n in (50_000, 200_000):
+        t, y = _noisy_corners(n)
+        tracemalloc.start()
+        found = D.kinks(t, y)
+        peaks[n] = tracemalloc.get_traced_memory()[1]
+        tracemalloc.stop()
+        np.testing.assert_allclose([k[0] for k in found], [4.0, 7.3], atol=0.01)
+        assert peaks[n] < 40 * 8 * n, (n, peaks[n] / (8 * n))
+    assert peaks[200_000] < 6 * peaks[50_000], peaks

@@ -106,15 +106,67 @@ def _line(t: np.ndarray, y: np.ndarray) -> tuple[float, float]:
     return slope, float(y.mean() - slope * tm)
 
 
+#: Largest number of window elements (windows x samples per window) that
+#: :func:`_window_slopes` fits directly, as :func:`_line` does; beyond it the slopes
+#: come from running sums, so that the work stays linear in the number of samples.
+_DIRECT_WORK = 2**25
+#: Elements of one block of direct fits: the block's work arrays are this many
+#: floats, whatever the signal's length.
+_BLOCK = 2**18
+#: Running sums are taken over blocks of this many windows per sample of a window,
+#: each block's times and values shifted to its own middle: the sums' cancellation
+#: then grows with the block's span over the window's (about 9 here), not with the
+#: whole signal's (slopes within ~1e-12 of :func:`_line`'s).
+_SPAN = 8
+
+
 def _window_slopes(t: np.ndarray, y: np.ndarray, m: int) -> np.ndarray:
     """Least-squares slopes of y(t) over every run of ``m`` consecutive samples (as
-    :func:`_line`, all windows at once): element i fits samples i ... i + m - 1."""
-    tw = np.lib.stride_tricks.sliding_window_view(t, m)
-    yw = np.lib.stride_tricks.sliding_window_view(y, m)
-    dt = tw - tw.mean(axis=1, keepdims=True)
-    den = np.einsum("ij,ij->i", dt, dt)
-    num = np.einsum("ij,ij->i", dt, yw - yw.mean(axis=1, keepdims=True))
-    return np.where(den > 0.0, num / np.where(den > 0.0, den, 1.0), 0.0)
+    :func:`_line`): element i fits samples i ... i + m - 1.
+
+    Memory is O(n) in the number of samples n, whatever ``m``: the windows are
+    fitted in blocks of at most :data:`_BLOCK` elements, directly (the arithmetic of
+    :func:`_line`) while the whole job is at most :data:`_DIRECT_WORK` elements, and
+    otherwise from running sums of t, y, t^2 and t y over blocks of ``_SPAN * m``
+    windows (O(n) work; slopes within ~1e-12 of the direct fits, relative to the
+    largest).
+    """
+    n_win = t.size - m + 1
+    out = np.empty(max(n_win, 0))
+    if n_win <= 0:
+        return out
+    if n_win * m <= _DIRECT_WORK:
+        rows = max(1, _BLOCK // m)
+        for a in range(0, n_win, rows):
+            b = min(n_win, a + rows)
+            tw = np.lib.stride_tricks.sliding_window_view(t[a : b + m - 1], m)
+            yw = np.lib.stride_tricks.sliding_window_view(y[a : b + m - 1], m)
+            dt = tw - tw.mean(axis=1, keepdims=True)
+            den = np.einsum("ij,ij->i", dt, dt)
+            num = np.einsum("ij,ij->i", dt, yw - yw.mean(axis=1, keepdims=True))
+            out[a:b] = np.where(den > 0.0, num / np.where(den > 0.0, den, 1.0), 0.0)
+        return out
+    rows = _SPAN * m
+    for a in range(0, n_win, rows):
+        b = min(n_win, a + rows)
+        tc = t[a : b + m - 1]
+        yc = y[a : b + m - 1]
+        tc = tc - 0.5 * (tc[0] + tc[-1])
+        yc = yc - 0.5 * (yc.max() + yc.min())
+
+        def window_sums(z: np.ndarray) -> np.ndarray:
+            c = np.concatenate(([0.0], np.cumsum(z)))
+            return c[m:] - c[:-m]
+
+        st, sy = window_sums(tc), window_sums(yc)
+        stt, sty = window_sums(tc * tc), window_sums(tc * yc)
+        # Sum of (t - mean)^2 and of (t - mean)(y - mean) over each window.
+        den = stt - st * st / m
+        num = sty - st * sy / m
+        # A window of (nearly) one repeated time has no slope: 0, as _line gives.
+        ok = den > 1e-12 * stt
+        out[a:b] = np.where(ok, num / np.where(ok, den, 1.0), 0.0)
+    return out
 
 
 #: Slope changes below this fraction of the signal's range (times the sample

@@ -437,3 +437,52 @@ def test_paper_formats_given_twice_are_written_once(tmp_path):
     html = (out / "report.html").read_text(encoding="utf-8")
     assert html.count("href='fig1.png'") == 1
     assert sorted(p.name for p in out.glob("fig1.*")) == ["fig1.png"]
+
+
+# ------------------------------------------------------- the size of what is drawn
+
+
+def test_line_envelope_keeps_the_ends_and_every_run_s_extremes():
+    from heapflow.figures.plots import line_envelope
+
+    rng = np.random.default_rng(3)
+    t = np.linspace(0.0, 1.0, 100_001)
+    y = np.where(t < 0.3712, 0.0, 1.0) + 1e-3 * rng.normal(size=t.size)
+    xs, ys = line_envelope(t, y, 400)
+    assert xs.size <= 400 and np.all(np.diff(xs) > 0)
+    assert np.isin(xs, t).all()
+    assert (xs[0], xs[-1]) == (t[0], t[-1])
+    assert ys.min() == y.min() and ys.max() == y.max()
+    # The jump stays a jump: the kept points on either side of it are < 1 run apart.
+    i = int(np.searchsorted(xs, 0.3712))
+    assert xs[i] - xs[i - 1] < 2.0 / 199
+    short = np.arange(5.0)
+    assert line_envelope(short, short, 400)[1] is short
+
+
+def test_plots_of_a_long_run_draw_a_fixed_number_of_samples(sampled, monkeypatch):
+    """Every figure of ``heapflow run`` draws at most MAX_DRAWN_TIMES x
+    MAX_DRAWN_POINTS samples of the image and MAX_DRAWN_POINTS per line, so its
+    memory does not grow with the run (pcolormesh over all 1e5 output times of an
+    exact run took more than 4 GB). The image is r at the picked times and cells."""
+    from matplotlib.collections import QuadMesh
+
+    from heapflow.figures import plots
+
+    monkeypatch.setattr(plots, "MAX_DRAWN_TIMES", 40)
+    monkeypatch.setattr(plots, "MAX_DRAWN_POINTS", 100)
+    _, sol = sampled
+    assert sol.r.shape == (301, 1201)
+    ax = plot_spacetime(sol)
+    (mesh,) = [c for c in ax.collections if isinstance(c, QuadMesh)]
+    image = np.ma.getdata(mesh.get_array()).reshape(-1)
+    rows = plots.even_picks(301, 40)
+    cols = plots.even_picks(1201, 100)
+    assert image.size == rows.size * cols.size <= 40 * 100
+    drawn = np.ma.masked_less_equal(sol.r[np.ix_(rows, cols)], 0.0).T
+    np.testing.assert_array_equal(mesh.get_array().mask.reshape(-1), drawn.mask.ravel())
+    np.testing.assert_allclose(image, np.ma.getdata(drawn).ravel())
+    axes = [ax, plot_profiles(sol, [0.5, 1.5]), plot_mass(sol)]
+    lines = [line for a in axes for line in a.lines]
+    lines += plot_mass(sol).right_ax.lines
+    assert lines and all(len(line.get_xdata()) <= 100 for line in lines)

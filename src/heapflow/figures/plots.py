@@ -3,10 +3,20 @@
 Each takes a :class:`heapflow.Solution` (from either method) or a closed form from
 :mod:`heapflow.exact`, draws on ``ax`` (a new column-size Axes when ``ax`` is None)
 and returns the Axes. They never solve anything.
+
+What they draw is thinned to a fixed size, whatever the run's: the (t, x) image to
+at most :data:`MAX_DRAWN_TIMES` x :data:`MAX_DRAWN_POINTS` samples (evenly spaced
+rows and columns, the first and last kept), every line to at most
+:data:`MAX_DRAWN_POINTS` points (the smallest and largest value of each of
+``MAX_DRAWN_POINTS / 2`` runs of samples, so peaks, jumps and the round-off band
+of the mass defect are kept), the slope scan to ``MAX_DRAWN_TIMES`` output times.
+A figure then takes the same memory and time for 1e5 output times as for 1e3, and
+at 200 dpi on a column-wide figure (about 700 pixels across) it looks the same.
 """
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Sequence
 
 import numpy as np
@@ -15,13 +25,72 @@ from . import _style as S
 from ._source import as_source
 
 __all__ = [
+    "MAX_DRAWN_POINTS",
+    "MAX_DRAWN_TIMES",
     "array_slopes",
+    "even_picks",
+    "line_envelope",
     "plot_mass",
     "plot_profiles",
     "plot_slopes",
     "plot_spacetime",
     "state_slopes",
 ]
+
+
+#: Most output times a figure draws (rows of the (t, x) image, profile scans of
+#: :func:`plot_slopes`).
+MAX_DRAWN_TIMES = 1000
+#: Most positions per row of the (t, x) image, and most points of one line.
+MAX_DRAWN_POINTS = 2000
+
+
+def even_picks(n: int, most: int) -> np.ndarray:
+    """Indices of at most ``most`` evenly spaced samples of ``n``, first and last
+    included (all of them when ``n <= most``)."""
+    if n <= most:
+        return np.arange(n)
+    return np.unique(np.linspace(0, n - 1, max(most, 2)).round().astype(int))
+
+
+def line_envelope(
+    x: np.ndarray, y: np.ndarray, most: int | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """A line of at most ``most`` of its own points that looks like the whole.
+
+    The samples are cut into ``most // 2 - 1`` runs of equal length; of each run
+    the points with the smallest and the largest y are kept, in their order, and
+    so are the first and the last sample. Extremes, jumps and a noisy band keep
+    their extent, which even thinning would not. Lines of at most ``most`` points
+    are returned as they are.
+
+    Parameters
+    ----------
+    x, y : ndarray, shape (n,)
+        The line's abscissae (sorted) and values.
+    most : int, optional
+        Most points returned (>= 4); default :data:`MAX_DRAWN_POINTS`.
+
+    Returns
+    -------
+    (ndarray, ndarray)
+        The kept points, a subset of the given ones.
+    """
+    x = np.asarray(x)
+    y = np.asarray(y)
+    most = MAX_DRAWN_POINTS if most is None else max(int(most), 4)
+    n = y.size
+    if n <= most:
+        return x, y
+    runs = max(most // 2 - 1, 1)
+    edges = np.linspace(0, n, runs + 1).round().astype(int)
+    keep = [np.array([0, n - 1])]
+    for a, b in itertools.pairwise(edges):
+        if b > a:
+            seg = y[a:b]
+            keep.append(np.array([a + int(np.argmin(seg)), a + int(np.argmax(seg))]))
+    idx = np.unique(np.concatenate(keep))
+    return x[idx], y[idx]
 
 
 def _theta_f(src) -> float:
@@ -88,20 +157,23 @@ def plot_profiles(
             c_h = c
             c_r = c if len(times) > 1 else S.C_R
             if "h" in fields:
+                xh, hh = line_envelope(x, h)
                 if len(times) == 1:
-                    ax.fill_between(x, 0.0, h, color=S.C_H_FILL, lw=0)
-                ax.plot(x, h, color=c_h, ls="-", label=lab if len(times) > 1 else "h")
+                    ax.fill_between(xh, 0.0, hh, color=S.C_H_FILL, lw=0)
+                ax.plot(xh, hh, color=c_h, ls="-", label=lab if len(times) > 1 else "h")
             if "r" in fields:
                 ax.plot(
-                    x,
-                    r_scale * r,
+                    *line_envelope(x, r_scale * r),
                     color=c_r,
                     ls="--",
                     label=None if len(times) > 1 else _rlabel(r_scale),
                 )
             if "h+r" in fields:
                 ax.plot(
-                    x, h + r, color=c, ls=":", label=None if len(times) > 1 else "h + r"
+                    *line_envelope(x, h + r),
+                    color=c,
+                    ls=":",
+                    label=None if len(times) > 1 else "h + r",
                 )
         lo = x_min if x_min is not None else 1.08 * min(min(fronts), -1e-12)
         ax.set_xlim(lo, 0.0)
@@ -159,23 +231,28 @@ def plot_spacetime(obj, t_max: float | None = None, ax=None, *, shade: bool = Tr
     with S.style():
         ax = S.new_axes(ax, height=2.6)
         if src.is_solution:
-            sel = np.asarray(src.obj.t) <= t_max
-            tt = np.asarray(src.obj.t)[sel]
+            tt = np.asarray(src.obj.t)
+            tt = tt[: int(np.searchsorted(tt, t_max, side="right"))]
         else:
             tt = np.linspace(0.0, t_max, 400)
         xf = src.front(tt)
         x_lo = 1.05 * float(min(np.min(xf), -1e-12))
         if shade:
+            # At most MAX_DRAWN_TIMES x MAX_DRAWN_POINTS samples of r, taken without
+            # copying the run's (n_t, n_x) array first.
+            rows = even_picks(tt.size, MAX_DRAWN_TIMES)
             if src.is_solution:
-                x = np.asarray(src.obj.x)
-                r = np.asarray(src.obj.r)[sel]
+                x_all = np.asarray(src.obj.x)
+                cols = even_picks(x_all.size, MAX_DRAWN_POINTS)
+                x = x_all[cols]
+                r = np.asarray(src.obj.r)[np.ix_(rows, cols)]
             else:
                 x = np.linspace(x_lo, 0.0, 300)
-                tg, xg = np.meshgrid(tt, x, indexing="ij")
+                tg, xg = np.meshgrid(tt[rows], x, indexing="ij")
                 r = np.asarray(src.obj.r(xg, tg))
             rm = np.ma.masked_less_equal(r, 0.0)
             mesh = ax.pcolormesh(
-                tt,
+                tt[rows],
                 x,
                 rm.T,
                 cmap="Blues",
@@ -185,7 +262,7 @@ def plot_spacetime(obj, t_max: float | None = None, ax=None, *, shade: bool = Tr
             )
             cb = ax.figure.colorbar(mesh, ax=ax, pad=0.02, fraction=0.05)
             cb.set_label("rolling thickness $r$ [L]")
-        ax.plot(tt, xf, color=S.C_FRONT, lw=1.6, label="front $x_f(t)$")
+        ax.plot(*line_envelope(tt, xf), color=S.C_FRONT, lw=1.6, label="front $x_f(t)$")
         evs = src.events(t_max)
         if evs:
             ax.plot(
@@ -258,10 +335,6 @@ def state_slopes(src, t: float, field: str = "h") -> list[tuple[float, float, fl
     return array_slopes(x, h if field == "h" else h + r, _theta_f(src))
 
 
-#: Most output times of a grid run that :func:`plot_slopes` scans.
-_MAX_GRID_TIMES = 1000
-
-
 def plot_slopes(
     obj,
     t_max: float | None = None,
@@ -284,7 +357,7 @@ def plot_slopes(
     fields : sequence of {"h", "h+r"}
     n_times : int
         Number of instants sampled for a closed form or an exact run. A grid run
-        uses its output times (evenly thinned to at most 1000 of them).
+        uses its output times (evenly thinned to at most :data:`MAX_DRAWN_TIMES`).
 
     Returns
     -------
@@ -296,11 +369,9 @@ def plot_slopes(
     if src.is_solution and src.obj.dense is None:
         tt = np.asarray(src.obj.t)
         tt = tt[(tt > 0) & (tt <= t_max)]
-        if tt.size > _MAX_GRID_TIMES:
-            # One profile scan per output time: [output] n_eval = 1e5 took minutes
-            # for dots that overlap anyway. Keep evenly spaced output times.
-            pick = np.linspace(0, tt.size - 1, _MAX_GRID_TIMES).round().astype(int)
-            tt = tt[np.unique(pick)]
+        # One profile scan per output time: [output] n_eval = 1e5 took minutes
+        # for dots that overlap anyway. Keep evenly spaced output times.
+        tt = tt[even_picks(tt.size, MAX_DRAWN_TIMES)]
     else:
         tt = np.linspace(t_max / n_times, t_max, n_times)
     style = {
@@ -354,8 +425,7 @@ def plot_mass(obj, t_max: float | None = None, ax=None):
     with S.style():
         ax = S.new_axes(ax)
         ax.plot(
-            m["t"],
-            m["poured"],
+            *line_envelope(m["t"], m["poured"]),
             color=S.C_TOTAL,
             lw=2.2,
             alpha=0.35,
@@ -367,7 +437,9 @@ def plot_mass(obj, t_max: float | None = None, ax=None):
             if src.is_cone
             else "$\\int (h + r)\\,dx$"
         )
-        ax.plot(m["t"], m["total"], color=S.C_H, ls="--", label=total_label)
+        ax.plot(
+            *line_envelope(m["t"], m["total"]), color=S.C_H, ls="--", label=total_label
+        )
         ax.set_xlabel("time $t$ [T]")
         ax.set_ylabel("grains [L$^3$]" if src.is_cone else "grains [L$^2$]")
         ax.set_xlim(0.0, t_max)
@@ -375,7 +447,9 @@ def plot_mass(obj, t_max: float | None = None, ax=None):
         right = ax.twinx()
         with np.errstate(divide="ignore", invalid="ignore"):
             rel = np.where(m["poured"] > 0, m["mass_defect"] / m["poured"], 0.0)
-        right.plot(m["t"], rel, color=S.C_UP, lw=0.8, label="relative defect")
+        right.plot(
+            *line_envelope(m["t"], rel), color=S.C_UP, lw=0.8, label="relative defect"
+        )
         right.set_ylabel("(total - poured) / poured [-]", color=S.C_UP)
         right.tick_params(axis="y", colors=S.C_UP)
         lim = max(float(np.max(np.abs(rel))) * 1.5, 1e-12)

@@ -242,9 +242,14 @@ def _add_paper(sub) -> None:
 
 
 def _run_paper(args) -> int:
+    from . import budget
     from .figures.bundle import write_paper
 
-    out = write_paper(args.out, args.format.split(","), progress=not args.no_progress)
+    # The paper's runs have fixed inputs: nothing for the message to offer.
+    with budget.command("heapflow paper", fixed=budget.FIGURE_BYTES, keys={}):
+        out = write_paper(
+            args.out, args.format.split(","), progress=not args.no_progress
+        )
     print(f"heapflow paper: wrote figures, movies and report.html to {out}/")
     return 0
 

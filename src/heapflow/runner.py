@@ -15,6 +15,7 @@ import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 
+from . import budget
 from .config import Config, ConfigError, load_config, to_toml
 from .figures.report import module_exists
 
@@ -110,13 +111,17 @@ def run(
     )
     bar.set_postfix_str("solve")
     try:
-        sol = solve(
-            config.problem,
-            config.output.t_end,
-            method=config.solver.method,
-            t_eval=config.output.t_eval(),
-            **config.solver.options(),
-        )
+        # Checked against the memory budget (heapflow.budget, before anything large
+        # is allocated) with what the run holds besides the solution: solution.nc
+        # being written (one more field) and the figures.
+        with budget.command("heapflow run", fields=1.0, fixed=budget.FIGURE_BYTES):
+            sol = solve(
+                config.problem,
+                config.output.t_end,
+                method=config.solver.method,
+                t_eval=config.output.t_eval(),
+                **config.solver.options(),
+            )
     except ValueError as exc:
         bar.close()
         # The solvers speak Python (method='grid'); say it as a run is told.

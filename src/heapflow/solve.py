@@ -6,9 +6,13 @@ by name, optional output times, and method options as keywords.
 
 from __future__ import annotations
 
+import inspect
 from typing import Any
 
+import numpy as np
+
 from ._checks import check_times as _check_times
+from .budget import check_solve
 from .params import Problem
 from .solution import Solution
 
@@ -34,6 +38,17 @@ def _check_exact_model(problem: Problem) -> None:
             f"Model({', '.join(grid_only)}) is a grid-only option: the exact solver "
             "handles the paper's piecewise-linear model only; use method='grid'"
         )
+
+
+def _check_exact_memory(solve_exact, te, options) -> None:
+    """Refuse an exact solve whose outputs, ``len(t_eval)`` x ``nx`` samples of r
+    and h, would take its command over the memory budget (:mod:`heapflow.budget`).
+    A bad ``nx`` is left to the solver to refuse."""
+    # solve_exact's own defaults: 101 output times, and its nx parameter.
+    n_t = 101 if te is None else te.size
+    nx = options.get("nx", inspect.signature(solve_exact).parameters["nx"].default)
+    if isinstance(nx, int | np.integer) and not isinstance(nx, bool) and nx >= 2:
+        check_solve(method="exact", n_t=n_t, n_x=int(nx), n_series=n_t, transient=2)
 
 
 def solve(
@@ -62,6 +77,13 @@ def solve(
     Returns
     -------
     Solution
+
+    Raises
+    ------
+    ValueError
+        A bad input; :class:`heapflow.budget.MemoryBudgetError` (a ValueError),
+        before anything large is allocated, for a solve whose outputs would take
+        more memory than the budget, :data:`heapflow.budget.BUDGET_BYTES`.
     """
     if not isinstance(problem, Problem):
         raise ValueError(f"problem = {problem!r}; a heapflow.Problem is required")
@@ -87,5 +109,6 @@ def solve(
         _check_exact_model(problem)
         from .tracking.solver import solve_exact
 
+        _check_exact_memory(solve_exact, te, options)
         return solve_exact(problem, t_end, t_eval=te, **options)
     raise ValueError(f"method = {method!r}; allowed: {', '.join(map(repr, METHODS))}")

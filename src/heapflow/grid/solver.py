@@ -18,6 +18,7 @@ from collections.abc import Callable
 import numpy as np
 
 from .._checks import check_times as _check_times
+from ..budget import BUDGET_BYTES, check_solve
 from ..diagnostics import foot, kinks, wall_extrapolate
 from ..events import Event, EventKind
 from ..params import Model, Problem, TableInflow, _cumulative_square
@@ -53,8 +54,18 @@ GRID_OPTIONS = (
 MAX_CELL_UPDATES = 1e11
 
 #: Ceiling on the memory of one grid solve at its start [bytes]: the state, the work
-#: arrays and every output profile.
-MAX_BYTES = 4 * 2**30
+#: arrays and every output profile (:func:`grid_bytes`). It is the command's memory
+#: budget, :data:`heapflow.budget.BUDGET_BYTES`, which the whole command is also
+#: checked against (:func:`check_grid_size`).
+MAX_BYTES = BUDGET_BYTES
+
+
+def grid_bytes(n_cells: int, n_out: int, runs: bool = False) -> float:
+    """Memory of one grid solve at its start [bytes]: the state and work arrays (6
+    rows of ``n_cells``) and ``n_out`` output profiles of r and h; 3 times that for
+    the two runs of scheme "richardson" (``runs``)."""
+    return 8.0 * n_cells * (6 + 2 * n_out) * (3.0 if runs else 1.0)
+
 
 #: A pile is resolved by at least this many cells across its reach.
 MIN_CELLS = 8
@@ -204,7 +215,9 @@ def check_grid_size(
     ------
     ValueError
         dx coarser than 1/8 of the reach; more than :data:`MAX_BYTES` of memory;
-        more than ``max_cell_updates`` of work.
+        more than ``max_cell_updates`` of work; and
+        :class:`heapflow.budget.MemoryBudgetError` for a command that would exceed
+        its memory budget.
     """
     what = f"the default dx = {dx:.3g}" if default_dx else f"dx = {dx!r}"
     if runs:
@@ -215,7 +228,7 @@ def check_grid_size(
             f"wall by t_end = {t_end!r} (mass balance), so dx must be <= "
             f"{length / MIN_CELLS:.3g} (at least {MIN_CELLS} cells across it)"
         )
-    need = 8.0 * n_cells * (6 + 2 * n_out) * (3.0 if runs else 1.0)
+    need = grid_bytes(n_cells, n_out, runs)
     if need > MAX_BYTES:
         raise ValueError(
             f"{what} gives {n_cells:.3g} cells, which with {n_out} output times "
@@ -223,6 +236,11 @@ def check_grid_size(
             "is allowed: give a larger dx or fewer output times (t_eval; in a "
             "config, [solver] dx and [output] n_eval)"
         )
+    # The whole command: the solve, the outputs assembled at its end (the padded r
+    # and h and their sum), the recorded series, and what the command adds.
+    check_solve(
+        method="grid", n_t=n_out, n_x=n_cells, n_series=n_out, solver=need, transient=3
+    )
     updates = float(n_cells) * math.ceil(t_end / dt) * max(substeps, 1)
     updates *= 5.0 if runs else 1.0
     if updates > max_cell_updates:

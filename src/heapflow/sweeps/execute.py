@@ -61,6 +61,7 @@ def run_one(
     """
     import numpy as np
 
+    from .. import budget
     from ..config import loads_config
     from ..solve import solve
 
@@ -80,13 +81,16 @@ def run_one(
         extra = sample_times(metrics)
         if extra:
             t_eval = np.unique(np.concatenate((t_eval, extra)))
-        sol = solve(
-            config.problem,
-            config.output.t_end,
-            method=config.solver.method,
-            t_eval=t_eval,
-            **config.solver.options(),
-        )
+        # A run over the memory budget fails at once (heapflow.budget); its
+        # fields, when kept, are one more copy of the solution's.
+        with budget.command("sweep run", fields=1.0 if keep_fields else 0.0):
+            sol = solve(
+                config.problem,
+                config.output.t_end,
+                method=config.solver.method,
+                t_eval=t_eval,
+                **config.solver.options(),
+            )
     except Exception as exc:  # a failing run is a result, not a crash
         record.update(status="failed", error=_error_text("solve", exc))
         record["elapsed"] = time.perf_counter() - t0

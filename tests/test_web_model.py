@@ -10,15 +10,17 @@ import numpy as np
 import pytest
 
 import heapflow as hf
-from heapflow import exact
+from heapflow import budget, exact
 from heapflow.config import loads_config
 from heapflow.web.model import (
+    CACHE_BYTES,
     ExplorerModel,
     Scenario,
     foot,
     format_table,
     paper_labels,
     parse_table,
+    result_nbytes,
 )
 
 
@@ -228,3 +230,45 @@ def test_frame_at_nan_is_the_first_frame(model):
     res = model.result(Scenario(t_max=1.0))
     frame = model.frame(res, math.nan)
     assert frame.t == 0.0 and frame.front == model.frame(res, 0.0).front
+
+
+def test_result_nbytes_counts_the_solution_s_arrays_once(model):
+    res = model.result(Scenario(method="grid", dx=0.01, t_max=1.0))
+    sol = res.solution
+    fields = sol.r.nbytes + sol.h.nbytes
+    assert res.image is sol.r or np.shares_memory(res.image, sol.r)
+    # r and h, plus the series (front, records, diagnostics): not r twice.
+    assert fields < result_nbytes(res) < fields + sol.r.nbytes
+
+
+def test_cache_is_bounded_in_bytes():
+    """The cache once held 32 results of any size (RSS 33 -> 562 MB after 6 grid
+    scenarios); now the sum of their arrays stays within cache_bytes."""
+    probe = ExplorerModel()
+    one = result_nbytes(probe.result(Scenario(method="grid", dx=0.01, t_max=1.0)))
+    m = ExplorerModel(cache_bytes=int(2.5 * one))
+    for dx in (0.01, 0.0101, 0.0102, 0.0103):
+        m.result(Scenario(method="grid", dx=dx, t_max=1.0))
+        assert m.cached_bytes <= m.cache_bytes
+    assert len(m._cache) == 2
+    assert [sc.dx for sc in m._cache] == [0.0102, 0.0103]  # the latest kept
+    # A result larger than the whole cache is returned, but not kept.
+    small = ExplorerModel(cache_bytes=one // 2)
+    sc = Scenario(method="grid", dx=0.01, t_max=1.0)
+    assert small.result(sc).scenario == sc
+    assert small.cached_bytes == 0 and not small._cache
+    assert CACHE_BYTES <= budget.BUDGET_BYTES / 2
+
+
+def test_a_solve_over_the_budget_is_refused_naming_the_page_s_inputs(monkeypatch):
+    # The cache's bound counts against the budget: with a budget of the base plus
+    # the cache, even a small grid solve does not fit.
+    monkeypatch.setattr(budget, "BUDGET_BYTES", budget.BASE_BYTES + CACHE_BYTES)
+    m = ExplorerModel()
+    with pytest.raises(budget.MemoryBudgetError) as err:
+        m.result(Scenario(method="grid", dx=0.01, t_max=1.0))
+    msg = str(err.value)
+    assert "\n" not in msg
+    assert msg.startswith("the explorer would need about")
+    assert "a larger dx or a shorter t_max" in msg and "GiB" in msg
+    assert not m._cache

@@ -22,7 +22,7 @@ import math
 import os
 import tempfile
 from collections import OrderedDict
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -44,6 +44,7 @@ from ..profiles import PiecewiseLinear
 from ..solution import Solution
 
 __all__ = [
+    "CACHE_BYTES",
     "CASES",
     "INFLOWS",
     "METHODS",
@@ -54,6 +55,7 @@ __all__ = [
     "Scenario",
     "format_table",
     "parse_table",
+    "result_nbytes",
 ]
 
 CASES = ("empty", "critical", "table")
@@ -78,6 +80,12 @@ N_FRAMES = 200
 N_SAMPLES = 400
 #: The explorer's default final time [T]: about five layers of case (i) at r0 = 0.1.
 T_MAX = 6.0
+#: Most bytes of arrays the result cache holds (:func:`result_nbytes` summed).
+#: Each solve is checked against the memory budget (:mod:`heapflow.budget`) as
+#: holding this much besides, so a full cache and a new solve fit the budget.
+CACHE_BYTES = 1 * 2**30
+#: The page's names of the inputs to reduce, for the budget's message.
+_BUDGET_KEYS = {"dx": "a larger dx", "t_end": "a shorter t_max"}
 
 
 # ---------------------------------------------------------------------- tables
@@ -427,12 +435,23 @@ class ExplorerModel:
     Parameters
     ----------
     cache_size : int
-        Number of solved scenarios kept (least recently used dropped first).
+        Most solved scenarios kept (least recently used dropped first).
+    cache_bytes : int
+        Most bytes of arrays the kept results hold together (:func:`result_nbytes`);
+        the least recently used are dropped first, and a result larger than this
+        alone is returned but not kept.
     """
 
-    def __init__(self, cache_size: int = 32) -> None:
+    def __init__(self, cache_size: int = 32, cache_bytes: int = CACHE_BYTES) -> None:
         self.cache_size = int(cache_size)
+        self.cache_bytes = int(cache_bytes)
         self._cache: OrderedDict[Scenario, Result] = OrderedDict()
+        self._sizes: dict[Scenario, int] = {}
+
+    @property
+    def cached_bytes(self) -> int:
+        """Bytes of arrays the cached results hold [bytes]."""
+        return sum(self._sizes.values())
 
     # -------------------------------------------------------------- solving
     def result(self, scenario: Scenario) -> Result:
@@ -448,23 +467,33 @@ class ExplorerModel:
             self._cache.move_to_end(scenario)
             return hit
         res = self._solve(scenario)
+        size = result_nbytes(res)
+        if size > self.cache_bytes or self.cache_size < 1:
+            return res
         self._cache[scenario] = res
-        while len(self._cache) > self.cache_size:
-            self._cache.popitem(last=False)
+        self._sizes[scenario] = size
+        while (
+            len(self._cache) > self.cache_size or self.cached_bytes > self.cache_bytes
+        ):
+            old, _ = self._cache.popitem(last=False)
+            del self._sizes[old]
         return res
 
     def _solve(self, scenario: Scenario) -> Result:
+        from .. import budget
         from ..solve import solve
 
         config = scenario.config()
         problem = config.problem
-        sol = solve(
-            problem,
-            config.output.t_end,
-            method=config.solver.method,
-            t_eval=config.output.t_eval(),
-            **config.solver.options(),
-        )
+        # Refused before it starts if it and a full cache would exceed the budget.
+        with budget.command("the explorer", fixed=self.cache_bytes, keys=_BUDGET_KEYS):
+            sol = solve(
+                problem,
+                config.output.t_end,
+                method=config.solver.method,
+                t_eval=config.output.t_eval(),
+                **config.solver.options(),
+            )
         closed = _closed_form(scenario, problem)
         t_end = float(config.output.t_end)
         times = np.linspace(0.0, t_end, N_FRAMES + 1)
@@ -839,6 +868,36 @@ _CASE_II_NAMES = {
     "t2-": "break reaches the wall",
     "t2": "break reaches the wall",
 }
+
+
+def result_nbytes(result: Result) -> int:
+    """Bytes of the NumPy arrays a :class:`Result` holds, its solution's included
+    (each array once, views counted as their base) [bytes].
+
+    The exact method's dense output (the event-driven run's snapshots, Python
+    objects) is not counted: in the explorer it is small beside the arrays."""
+    seen: dict[int, int] = {}
+
+    def add(obj) -> None:
+        if isinstance(obj, np.ndarray):
+            base = obj
+            while isinstance(base.base, np.ndarray):
+                base = base.base
+            seen[id(base)] = base.nbytes
+        elif isinstance(obj, tuple | list):
+            for item in obj:
+                add(item)
+        elif isinstance(obj, Mapping):
+            for item in obj.values():
+                add(item)
+
+    sol = result.solution
+    for name in ("t", "x", "r", "h", "front", "diagnostics", "stats"):
+        add(getattr(sol, name, None))
+    for f in dataclasses.fields(result):
+        if f.name not in ("solution", "scenario", "config", "closed"):
+            add(getattr(result, f.name))
+    return int(sum(seen.values()))
 
 
 def _median(values: np.ndarray) -> float:

@@ -130,10 +130,11 @@ def test_domain_grows_ahead_of_the_pile():
 @pytest.mark.parametrize("scheme", ["characteristic", "richardson", "upwind", "muscl"])
 def test_the_grid_grows_when_its_mass_balance_guess_is_short(scheme):
     """A callable that is 0.02 at every one of the 257 times the solver probes it
-    with (0.02 + 0.1 sin^2 of 256 pi t / t_end) pours 0.07 on average: the first
-    domain, sized for 0.02, is too short, and the grid must grow as the pile
-    spreads. The answer is the one of the same inflow given as a fine table
-    (sized right from the start), and no grain is lost."""
+    with (0.02 + 0.1 sin^2 of 256 pi t / t_end) pours 0.07 on average: the
+    mass-balance guess, sized for 0.02, is too short, and the grid (which starts
+    with the initial pile and grows as the pile spreads) must outgrow it. The
+    answer is the one of the same inflow given as a fine table, and no grain is
+    lost."""
     t_end = 2.0
 
     def r0(t):
@@ -146,7 +147,6 @@ def test_the_grid_grows_when_its_mass_balance_guess_is_short(scheme):
     tq = np.linspace(0.0, t_end, 40001)
     table = hf.Problem(inflow=hf.TableInflow(t=tuple(tq), r0=tuple(r0(tq))))
     ref = hf.solve(table, t_end, dx=0.005, scheme=scheme, t_eval=[t_end])
-    assert ref.stats["grown"] == 0
     assert sol.front[-1] == pytest.approx(ref.front[-1], abs=2 * 0.005)
     n = min(sol.x.size, ref.x.size)
     diff = float(np.abs(sol.h[-1, -n:] - ref.h[-1, -n:]).sum() * 0.005)

@@ -31,7 +31,9 @@ __all__ = [
     "advance_gated",
     "char_advance",
     "char_advance_feet",
+    "char_march",
     "char_step",
+    "foot_at",
     "foot_from",
     "gate_erosion",
     "muscl_stage_gated",
@@ -439,23 +441,20 @@ def char_advance(r, h, r_in, nu_u, theta_dx, k, r1, h1, tmp):
 
 
 @njit(cache=True)
-def foot_from(r, h, start, dx):
-    """Foot of the pile [L] and its cell: :func:`heapflow.diagnostics.foot` of r + h.
+def foot_at(r, h, i, shift, dx):
+    """Foot of the pile [L] reconstructed in cell ``i``, the first non-empty one.
 
-    The first cell with r + h > 0 is searched from ``start`` on (every cell left of
-    ``start`` must be empty); x = 0 is the wall, cell i has its right face at
-    -(N - 1 - i) dx. Returns ``(x_f, i)``; ``(0.0, N)`` if every cell is empty.
+    ``r``, ``h`` are the cells of the grid up to ``shift`` cells before the wall
+    (``shift`` 0: the whole grid; the grid's cell j is ``r[j]`` then), so that a
+    window of the grid gives the very same number as the whole grid. The model is
+    :func:`heapflow.diagnostics.foot`'s: a ramp or a step in cell i, with the slope
+    from cells i + 1 and i + 2, holding the cell's mass.
     """
     n = r.shape[0]
-    i = max(start, 0)
-    while i < n and r[i] + h[i] <= 0.0:
-        i += 1
-    if i >= n:
-        return 0.0, n
-    right = (-(n - i - 0.5) * dx) + 0.5 * dx
+    right = (-(n + shift - i - 0.5) * dx) + 0.5 * dx
     ui = r[i] + h[i]
     if i + 1 >= n or r[i + 1] + h[i + 1] <= 0.0:
-        return right - dx * min(1.0, ui / max(ui, 1e-300)), i
+        return right - dx * min(1.0, ui / max(ui, 1e-300))
     u1 = r[i + 1] + h[i + 1]
     s = ((r[i + 2] + h[i + 2]) - u1) / dx if i + 2 < n else 0.0
     s = max(s, 0.0)
@@ -472,7 +471,25 @@ def foot_from(r, h, start, dx):
     if not (np.isfinite(ell) and 0.0 <= ell <= dx and jump >= 0.0):
         rho = ui / u1
         ell = dx * min(1.0, rho + np.sqrt(rho * rho + rho))
-    return right - ell, i
+    return right - ell
+
+
+@njit(cache=True)
+def foot_from(r, h, start, dx):
+    """Foot of the pile [L] and its cell: :func:`heapflow.diagnostics.foot` of r + h.
+
+    The first cell with r + h > 0 is searched from ``start`` on (every cell left of
+    ``start`` must be empty); x = 0 is the wall, cell i has its right face at
+    -(N - 1 - i) dx. Returns ``(x_f, i)``; ``(0.0, N)`` if every cell is empty (the
+    foot of an empty state is the wall, exactly).
+    """
+    n = r.shape[0]
+    i = max(start, 0)
+    while i < n and r[i] + h[i] <= 0.0:
+        i += 1
+    if i >= n:
+        return 0.0, n
+    return foot_at(r, h, i, 0, dx), i
 
 
 @njit(**_CHAR_JIT)
@@ -491,3 +508,102 @@ def char_advance_feet(r, h, r_in, nu_u, theta_dx, k, dx, start, feet):
         feet[st] = xf
         start = max(i - 1, 0)
     return start
+
+
+@njit(**_CHAR_JIT)
+def _partial_window(r, h, a, b, r_in, frac, nu_u, theta_dx, k, wr, wh):
+    """The partial step of :func:`char_step` on cells a ... b - 1 only, into
+    ``wr[:b - a]``, ``wh[:b - a]``; exact (bit for bit the whole grid's values) on
+    cells a + k ... b - 1. The ghost is r[b] (``r_in`` at the wall), and h left of a
+    is taken as h[a], which reaches k cells in (one per sub-step: s < 1 cell)."""
+    n = r.shape[0]
+    ghost = r_in if b >= n else r[b]
+    buf, halo = _char_buffers(nu_u, frac, k)
+    m = b - a
+    _char_sweep(
+        r[a:b], h[a:b], ghost, frac, nu_u, theta_dx, k, wr[:m], wh[:m], buf, halo
+    )
+
+
+@njit(**_CHAR_JIT)
+def char_march(
+    r, h, lead, guard, sub, r_in, first, n_full, frac, r_in_rest, k_rest, j0, s0,
+    j1, nu_u, theta_dx, k, dx, rec_front, rec_wall, feet, wr, wh,
+):  # fmt: skip
+    """March the characteristic scheme through the stops j0 ... j1 - 1 in place,
+    recording the foot and the wall height at each; the driver's inner loop.
+
+    Stop j takes ``n_full[j]`` full steps (``s0`` of stop j0 are done already;
+    their mean inflows are ``r_in[first[j]:first[j] + n_full[j]]``), ``sub`` at a
+    time on the cells from lo = lead - sub - 1 - guard to the wall: every cell left
+    of ``lead``, the first non-empty one, is bare bed, and r moves one cell a step,
+    so no grain reaches lo. Then it records ``rec_front[j]`` (:func:`foot_at`) and
+    ``rec_wall[j]`` (1.5 h[N-1] - 0.5 h[N-2]) of the state a partial step of
+    ``frac[j]`` (inflow ``r_in_rest[j]``, ``k_rest[j]`` sub-steps; 0: none)
+    further on. That partial step is taken on a copy of the few cells that the
+    foot and the wall height read (:func:`_partial_window`), so the march itself
+    only takes full steps. With ``feet.size > 0`` the foot after every full step
+    goes to ``feet`` (at the step's index in ``r_in``).
+
+    Returns ``(j, s, lead, updates)``: the stop and step it stopped at (j1, 0 when
+    done; earlier where lo would fall off the grid: the driver grows it and calls
+    again), the first non-empty cell, and the cells swept (windows included).
+    """
+    n = r.shape[0]
+    updates = 0.0
+    buf, halo = _char_buffers(nu_u, 1.0, k)
+    for j in range(j0, j1):
+        nf = n_full[j]
+        done = s0 if j == j0 else 0
+        while done < nf:
+            c = min(nf - done, sub)
+            lo = lead - c - 1 - guard
+            if lo < 0:
+                return j, done, lead, updates
+            rv = r[lo:]
+            hv = h[lo:]
+            f0 = first[j] + done
+            start = lead - lo - 1  # r moves one cell a step: the foot at most one
+            for st in range(c):
+                _char_sweep(
+                    rv, hv, r_in[f0 + st], 1.0, nu_u, theta_dx, k, rv, hv, buf, halo
+                )
+                if feet.shape[0] > 0:
+                    xf, i = foot_from(rv, hv, start, dx)
+                    feet[f0 + st] = xf
+                    start = max(i - 1, 0)
+            updates += float(c) * (n - lo)
+            lead = foot_from(r, h, max(lead - c - 1, 0), dx)[1]
+            done += c
+        fr = frac[j]
+        if fr <= 0.0:
+            rec_front[j] = foot_from(r, h, lead, dx)[0]
+            rec_wall[j] = 1.5 * h[n - 1] - 0.5 * h[n - 2]
+            continue
+        kr = k_rest[j]
+        lo = max(lead - 1 - guard, 0)
+        le = min(lead, n - 1)
+        a = max(le - 2 - kr, lo)
+        b = min(le + 4, n)
+        aw = max(n - 3 - kr, lo)
+        if b >= aw:  # the two windows meet: one from a to the wall
+            _partial_window(r, h, a, n, r_in_rest[j], fr, nu_u, theta_dx, kr, wr, wh)
+            m = n - a
+            xf, i = foot_from(wr[:m], wh[:m], 0, dx)
+            rec_front[j] = xf
+            rec_wall[j] = 1.5 * wh[m - 1] - 0.5 * wh[m - 2]
+            updates += float(m)
+            continue
+        _partial_window(r, h, a, b, r_in_rest[j], fr, nu_u, theta_dx, kr, wr, wh)
+        m = b - a
+        i = 0
+        while i < m and wr[i] + wh[i] <= 0.0:
+            i += 1
+        # The window holds the first non-empty cell (lead - 1 or lead after the
+        # step) with its two neighbours uphill (b >= lead + 4).
+        rec_front[j] = foot_at(wr[:m], wh[:m], i, n - b, dx) if i < m else 0.0
+        _partial_window(r, h, aw, n, r_in_rest[j], fr, nu_u, theta_dx, kr, wr, wh)
+        mw = n - aw
+        rec_wall[j] = 1.5 * wh[mw - 1] - 0.5 * wh[mw - 2]
+        updates += float(m + mw)
+    return j1, 0, lead, updates

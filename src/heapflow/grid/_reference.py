@@ -21,7 +21,9 @@ __all__ = [
     "advance_gated",
     "char_advance",
     "char_advance_feet",
+    "char_march",
     "char_step",
+    "foot_at",
     "foot_from",
     "gate_erosion",
     "muscl_stage_gated",
@@ -135,8 +137,56 @@ def char_advance_feet(r, h, r_in, nu_u, theta_dx, k, dx, start, feet) -> int:
     return max(int(first[0]) - 1, 0) if first.size else r.size - 1
 
 
+def foot_at(r, h, i, shift, dx) -> float:
+    """Twin of :func:`heapflow.grid._kernels.foot_at` (``i`` must be the first
+    non-empty cell): :func:`heapflow.diagnostics.foot` on the cells from i on."""
+    n = r.size
+    x = -(n + shift - np.arange(i, n) - 0.5) * dx
+    return _foot(x, (r + h)[i:]) if n - i > 1 else float(x[0] + 0.5 * dx - dx)
+
+
 def foot_from(r, h, start, dx) -> tuple[float, int]:
-    """Twin of :func:`heapflow.grid._kernels.foot_from` (``start`` unused)."""
+    """Twin of :func:`heapflow.grid._kernels.foot_from` (``start`` unused); the foot
+    of an empty state is the wall, 0.0 exactly."""
     x = -(r.size - np.arange(r.size) - 0.5) * dx
     first = np.flatnonzero(r + h > 0.0)
-    return _foot(x, r + h), int(first[0]) if first.size else r.size
+    if not first.size:
+        return 0.0, r.size
+    return _foot(x, r + h), int(first[0])
+
+
+def char_march(
+    r, h, lead, guard, sub, r_in, first, n_full, frac, r_in_rest, k_rest, j0, s0,
+    j1, nu_u, theta_dx, k, dx, rec_front, rec_wall, feet, wr, wh,
+):  # fmt: skip
+    """Twin of :func:`heapflow.grid._kernels.char_march`: the partial step of each
+    record on a copy of the whole grid (``wr``, ``wh`` unused)."""
+    n = r.size
+    updates = 0.0
+    for j in range(j0, j1):
+        nf = int(n_full[j])
+        done = s0 if j == j0 else 0
+        while done < nf:
+            c = min(nf - done, sub)
+            lo = lead - c - 1 - guard
+            if lo < 0:
+                return j, done, lead, updates
+            rv, hv = r[lo:], h[lo:]
+            r1, h1 = np.empty_like(rv), np.empty_like(hv)
+            for st in range(c):
+                value = r_in[first[j] + done + st]
+                char_step(rv, hv, value, 1.0, nu_u, theta_dx, k, r1, h1, None)
+                rv[:], hv[:] = r1, h1
+                if feet.size:
+                    feet[first[j] + done + st] = foot_from(rv, hv, 0, dx)[0]
+            updates += float(c) * (n - lo)
+            lead = foot_from(r, h, 0, dx)[1]
+            done += c
+        rr, hh = r, h
+        if frac[j] > 0.0:
+            rr, hh = np.empty(n), np.empty(n)
+            kr = int(k_rest[j])
+            char_step(r, h, r_in_rest[j], frac[j], nu_u, theta_dx, kr, rr, hh, None)
+        rec_front[j] = foot_from(rr, hh, 0, dx)[0]
+        rec_wall[j] = 1.5 * hh[-1] - 0.5 * hh[-2]
+    return j1, 0, lead, updates

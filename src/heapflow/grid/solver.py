@@ -18,7 +18,7 @@ from collections.abc import Callable
 import numpy as np
 
 from .._checks import check_times as _check_times
-from ..diagnostics import foot, kinks, wall_extrapolate
+from ..diagnostics import kinks, wall_extrapolate
 from ..events import Event, EventKind
 from ..params import Model, Problem, TableInflow, _cumulative_square
 from ..physics import deposit_slope, layer_width
@@ -111,6 +111,21 @@ def _inflow_means(
     tq = mid[:, None] + 0.5 * dt[:, None] * nodes[None, :]
     vals = _call_inflow(inflow, tq.ravel()).reshape(tq.shape)
     return 0.5 * vals**power @ weights
+
+
+def _interval_means(problem: Problem, inflow, a: np.ndarray, b: np.ndarray):
+    """Mean of r0 [L] over each interval [a_j, b_j] (b_j > a_j), by the rule of
+    :func:`_inflow_means` (the same arithmetic: the same numbers for the same
+    intervals)."""
+    dt = b - a
+    if inflow is None:
+        cum = problem.inflow.cumulative(np.concatenate((a, b)))
+        return np.maximum((cum[a.size :] - cum[: a.size]) / dt, 0.0)
+    nodes, weights = _GAUSS
+    mid = 0.5 * (b + a)
+    tq = mid[:, None] + 0.5 * dt[:, None] * nodes[None, :]
+    vals = _call_inflow(inflow, tq.ravel()).reshape(tq.shape)
+    return 0.5 * vals @ weights
 
 
 def _call_inflow(inflow: Callable, t: np.ndarray) -> np.ndarray:
@@ -477,7 +492,7 @@ def solve_grid(
         te = np.linspace(0.0, t_end, 101)
 
     mat = problem.material
-    v, vu, th = mat.v, mat.v_u, mat.theta_f
+    v, vu = mat.v, mat.v_u
     # --- the inflow over [0, t_end] (validated before anything is allocated)
     probe = np.linspace(0.0, t_end, 257)
     # r_scale, the r0 at which the typical grain is poured (the flux-weighted mean
@@ -537,168 +552,32 @@ def solve_grid(
     kernels = _load_kernels(backend)
     t0_cpu, t0_wall = time.process_time(), time.perf_counter()
 
+    # The grid holds the initial pile and a margin, and grows to the left as the
+    # pile spreads; each step sweeps only the cells from a few left of the foot's
+    # reach to the wall (the cells further left are bare bed).
+    n_cells = math.ceil(extent0 / dx) + 4 * _GUARD
     faces = dx * (np.arange(-n_cells, 1, dtype=float))
     h = _cell_means(problem, faces)
     r = _rolling_means(problem, faces)
     mass0 = float((h.sum() + r.sum()) * dx)
     check_initial_mass(problem, mass0)
-    work = [np.empty(n_cells) for _ in range(4)]
 
     stops = np.unique(np.concatenate((te, np.linspace(0.0, t_end, n_record))))
-    out_r, out_h, out_n = [], [], []
-    rec_t, rec_front, rec_wall = [], [], []
-    poured = 0.0
-    total_steps = 0
-    grown = 0
-    te_set = {float(s) for s in te}
-
-    rec_step_x = []  # the foot at t = 0 and t_end for _step_feet
-
-    def record(t_now: float) -> None:
-        rec_t.append(t_now)
-        rec_front.append(foot(_centres(r.size, dx), r + h))
-        rec_wall.append(float(wall_extrapolate(h)))
-        if _step_feet and t_now in (0.0, t_end):
-            # The foot by the kernels' own formula, as after every step: the
-            # step series must not jump by the round-off between the two.
-            rec_step_x.append(kernels.foot_from(r, h, 0, dx)[0])
-
-    def output(t_now: float) -> None:
-        out_r.append(r.copy())
-        out_h.append(h.copy())
-        out_n.append((t_now, poured))
-
-    t_now = 0.0
-    record(t_now)
-    if 0.0 in te_set:
-        output(t_now)
-    if order == 0:
-        # The characteristic march: full steps of dx / v only; an output or record
-        # time inside a step gets a partial step on a copy, so the march itself never
-        # takes a step with v dt / dx < 1 (which would smear a jump front).
-        k_full = substeps(vu / v)
-        t_step, n_done = 0.0, 0
-        live_r, live_h = r, h
-        # The foot after every full step (scheme "richardson" smooths it over a
-        # cell-crossing time, grid/richardson.py).
-        step_t, step_x = [np.zeros(1)], [np.array(rec_step_x[:1])]
-        for t_next in stops[stops > 0.0]:
-            n_full = math.floor((t_next - t_step) / dt_max * (1.0 + 1e-12))
-            reach = v * (t_next - t_step) / dx + 1 + _GUARD
-            first = np.flatnonzero((live_r + live_h) > 0.0)
-            lead = int(first[0]) if first.size else live_r.size
-            if lead < reach:
-                add = max(live_r.size, math.ceil(reach - lead) + _GUARD)
-                live_r = np.concatenate((np.zeros(add), live_r))
-                live_h = np.concatenate((np.zeros(add), live_h))
-                work = [np.empty(live_r.size) for _ in range(4)]
-                grown += 1
-                lead += add
-            if n_full > 0:
-                edges = t_step + dt_max * np.arange(n_full + 1)
-                if _half_steps and inflow is not None:
-                    half = _inflow_means(
-                        problem,
-                        inflow,
-                        t_step + 0.5 * dt_max * np.arange(2 * n_full + 1),
-                    )
-                    r_in = 0.5 * (half[0::2] + half[1::2])
-                else:
-                    r_in = _inflow_means(problem, inflow, edges)
-                if _step_feet:
-                    feet = np.empty(n_full)
-                    kernels.char_advance_feet(
-                        live_r, live_h, r_in, vu / v, th * dx, k_full, dx,
-                        max(lead - 1, 0), feet,
-                    )  # fmt: skip
-                    step_t.append(edges[1:])
-                    step_x.append(feet)
-                else:
-                    kernels.char_advance(
-                        live_r, live_h, r_in, vu / v, th * dx, k_full, *work[:3]
-                    )
-                poured += v * dt_max * float(r_in.sum())
-                n_done += n_full
-                total_steps += n_full
-                t_step = float(edges[-1])
-            rest = t_next - t_step
-            if rest > 1e-12 * dt_max:
-                frac = v * rest / dx
-                mid = t_step + 0.5 * dt_max
-                if _half_steps and inflow is not None and t_next > mid:
-                    # Split where the dx/2 run's last full step ends.
-                    m = _inflow_means(problem, inflow, np.array([t_step, mid, t_next]))
-                    r_in1 = np.array(
-                        [(0.5 * dt_max * m[0] + (t_next - mid) * m[1]) / rest]
-                    )
-                else:
-                    r_in1 = _inflow_means(problem, inflow, np.array([t_step, t_next]))
-                r_out, h_out = np.empty(live_r.size), np.empty(live_r.size)
-                kernels.char_step(
-                    live_r,
-                    live_h,
-                    float(r_in1[0]),
-                    frac,
-                    vu / v,
-                    th * dx,
-                    substeps(frac * vu / v),
-                    r_out,
-                    h_out,
-                    work[2],
-                )
-                r, h = r_out, h_out
-                extra = v * rest * float(r_in1[0])
-            else:
-                r, h = live_r, live_h
-                extra = 0.0
-            t_now = float(t_next)
-            poured += extra
-            record(t_now)
-            if t_now in te_set:
-                output(t_now)
-            poured -= extra
-        r, h = live_r, live_h
-    # Arrival fractions of the Courant-limited schemes: the part of each cell the
-    # front, moving at v, has crossed; erosion is gated by it (kernels.gate_erosion).
-    # Grains rolling at t = 0 have arrived.
-    arrival = (r > 0.0).astype(float)
-    for t_next in stops[stops > 0.0] if order > 0 else ():
-        n_steps = max(1, math.ceil((t_next - t_now) / dt_max * (1.0 - 1e-12)))
-        dt = (t_next - t_now) / n_steps
-        # Grow the grid (to the left) if the foot could reach the end this chunk:
-        # the foot moves at most at v, so nothing ever leaves the domain.
-        reach = v * (t_next - t_now) / dx + _GUARD
-        first = np.flatnonzero((r + h) > 0.0)
-        lead = int(first[0]) if first.size else r.size
-        if lead < reach:
-            add = max(r.size, math.ceil(reach - lead) + _GUARD)
-            r = np.concatenate((np.zeros(add), r))
-            h = np.concatenate((np.zeros(add), h))
-            arrival = np.concatenate((np.zeros(add), arrival))
-            work = [np.empty(r.size) for _ in range(4)]
-            grown += 1
-        edges = t_now + dt * np.arange(n_steps + 1)
-        edges[-1] = t_next
-        r_in = _inflow_means(problem, inflow, edges)
-        kernels.advance_gated(
-            r, h, arrival, r_in, v * dt / dx, vu * dt / dx, th * dx, order, *work
-        )
-        poured += v * dt * float(r_in.sum())
-        total_steps += n_steps
-        t_now = float(t_next)
-        record(t_now)
-        if t_now in te_set:
-            output(t_now)
-
+    is_out = np.isin(stops, te)
+    march = _march_char if order == 0 else _march_gated
+    res = march(
+        kernels, problem, inflow, r, h, stops, is_out, dx=dx, dt_max=dt_max,
+        order=order, k_full=substeps(vu / v) if order == 0 else 1,
+        substeps=substeps, step_feet=_step_feet, half_steps=_half_steps,
+    )  # fmt: skip
     cpu = time.process_time() - t0_cpu
     wall_s = time.perf_counter() - t0_wall
-    n_final = r.size
+    n_final = res.n_final
     x = _centres(n_final, dx)
-    R, H = pad_outputs(out_r, out_h, n_final)
-    t_out = np.array([a for a, _ in out_n])
+    R, H = pad_outputs(res.out_r, res.out_h, n_final)
+    t_out = stops[is_out]
     total = (R + H).sum(axis=1) * dx
-    poured_out = mass0 + np.array([b for _, b in out_n])
-    front = np.array([foot(x, R[j] + H[j]) for j in range(t_out.size)])
+    poured_out = mass0 + np.asarray(res.out_poured)
     record_of_run = run_record(
         dx=dx,
         scheme=scheme,
@@ -706,22 +585,23 @@ def solve_grid(
         n_record=n_record,
         backend=backend,
         inflow=inflow,
-        steps=total_steps,
+        steps=res.steps,
         cells=n_final,
         cpu=cpu,
         wall=wall_s,
-        grown=grown,
+        grown=res.grown,
         dt_max=dt_max,
-        h_substeps=k_full if order == 0 else 1,
+        h_substeps=substeps(vu / v) if order == 0 else 1,
     )
+    record_of_run["stats"]["cell_updates"] = int(res.updates)
     if _step_feet and order == 0:
         # The full steps, and t_end (a partial step on a copy if it falls inside
         # one). Not the other record times: a partial step's foot is that of a
         # state the march never has (r moved by a fraction of a cell), off the
         # full steps' sequence by a fraction of a cell, and n_record = 20001
         # interleaved enough of them to move richardson's foot by 0.13 cells.
-        st = np.concatenate([*step_t, np.asarray(rec_t[-1:])])
-        sx = np.concatenate([*step_x, np.asarray(rec_step_x[-1:])])
+        st = np.concatenate(([0.0], res.step_t, stops[-1:]))
+        sx = np.concatenate((res.rec_front[:1], res.step_x, res.rec_front[-1:]))
         st, keep = np.unique(st, return_index=True)
         record_of_run["stats"]["step_t"] = st
         record_of_run["stats"]["step_front"] = sx[keep]
@@ -731,10 +611,10 @@ def solve_grid(
         t_out=t_out,
         R=R,
         H=H,
-        front=front,
+        front=np.asarray(res.out_front),
         total=total,
         poured=poured_out,
-        records=(rec_t, rec_front, rec_wall),
+        records=(stops, res.rec_front, res.rec_wall),
         **record_of_run,
         message=f"grid solver ({scheme}) reached t_end = {t_end!r}",
         inflow=inflow,
@@ -742,6 +622,256 @@ def solve_grid(
         # combined records) needs none of its own.
         find_events=not _step_feet,
     )
+
+
+@dataclasses.dataclass
+class _March:
+    """What a march hands back to :func:`solve_grid` (internal)."""
+
+    out_r: list
+    out_h: list
+    out_poured: list
+    out_front: list
+    rec_front: np.ndarray
+    rec_wall: np.ndarray
+    n_final: int
+    steps: int
+    updates: float
+    grown: int
+    step_t: np.ndarray
+    step_x: np.ndarray
+
+
+class _Grid:
+    """The state r, h [L] on a grid that grows to the left, and where its pile is.
+
+    ``lead`` is the first non-empty cell (``n`` if none): every cell left of it is
+    bare bed. Growing adds at least as many cells as the grid has (so the copies
+    cost O(final size) in all), and never moves a grain.
+    """
+
+    def __init__(self, kernels, r, h, dx, extra=()):
+        self.kernels = kernels
+        self.dx = dx
+        self.r, self.h = r, h
+        self.extra = list(extra)  # more fields that grow with r, h (arrival)
+        self.lead = kernels.foot_from(r, h, 0, 1.0)[1]
+        self.grown = 0
+        self.lead_min = self.lead
+
+    @property
+    def n(self) -> int:
+        return self.r.size
+
+    def make_room(self, cells: int) -> None:
+        """Grow so that ``cells`` empty cells lie left of the lead, with a guard."""
+        if self.lead >= cells:
+            return
+        add = max(self.n, cells - self.lead + _GUARD)
+        pad = np.zeros(add)
+        self.r = np.concatenate((pad, self.r))
+        self.h = np.concatenate((pad, self.h))
+        self.extra = [np.concatenate((pad, e)) for e in self.extra]
+        self.lead += add
+        self.lead_min += add
+        self.grown += 1
+
+    def active(self) -> int:
+        """First cell of the part that holds the pile, with a guard of bare bed."""
+        return max(self.lead - 1 - _GUARD, 0)
+
+    def record(self) -> tuple[float, float]:
+        """(foot [L], h at the wall [L]) of the current state."""
+        xf = self.kernels.foot_from(self.r, self.h, self.lead, self.dx)[0]
+        return xf, float(1.5 * self.h[-1] - 0.5 * self.h[-2])
+
+    def output(self, rr, hh, lo, poured, res) -> None:
+        """Keep the state (rr, hh on cells lo ... n - 1) as an output."""
+        res.out_r.append(rr.copy())
+        res.out_h.append(hh.copy())
+        res.out_poured.append(poured)
+        xf, i = self.kernels.foot_from(rr, hh, 0, self.dx)
+        res.out_front.append(xf)
+        self.lead_min = min(self.lead_min, lo + i)
+
+
+def _new_march(stops) -> _March:
+    return _March(
+        out_r=[], out_h=[], out_poured=[], out_front=[],
+        rec_front=np.empty(stops.size), rec_wall=np.empty(stops.size),
+        n_final=0, steps=0, updates=0.0, grown=0,
+        step_t=np.empty(0), step_x=np.empty(0),
+    )  # fmt: skip
+
+
+def _finish(grid: _Grid, res: _March) -> _March:
+    lead = min(grid.lead_min, grid.lead)
+    res.n_final = max([grid.n - max(lead - _GUARD, 0), *(a.size for a in res.out_r)])
+    res.grown = grid.grown
+    return res
+
+
+#: Full characteristic steps whose inflows are computed at once (memory: 8 B each).
+_BLOCK_STEPS = 2**18
+#: Steps taken on one view of the grid: the view reaches this many cells beyond the
+#: foot (the front's largest advance), so a long chunk between two stops does not
+#: sweep the bare bed it has not reached yet.
+_SUB_STEPS = 64
+
+
+def _march_char(
+    kernels, problem, inflow, r, h, stops, is_out, *, dx, dt_max, order, k_full,
+    substeps, step_feet, half_steps,
+) -> _March:  # fmt: skip
+    """The characteristic march through ``stops`` (``stops[0] == 0``).
+
+    Full steps of dx / v only, at the times k dt_max; a stop inside a step gets
+    its records (and, at an output time, its state) from a partial step on a copy,
+    so the march itself never takes a step with v dt/dx < 1 (which would smear a
+    jump front). The stops between two outputs run in one kernel call
+    (:func:`heapflow.grid._kernels.char_march`).
+    """
+    m = problem.material
+    v, nu_u, th = m.v, m.v_u / m.v, m.theta_f
+    grid = _Grid(kernels, r, h, dx)
+    res = _new_march(stops)
+    res.rec_front[0], res.rec_wall[0] = grid.record()
+    if is_out[0]:
+        grid.output(grid.r, grid.h, 0, 0.0, res)
+    ts = stops[1:]
+    n_steps = np.floor(ts / dt_max * (1.0 + 1e-12)).astype(np.int64)
+    rest = ts - n_steps * dt_max
+    frac = np.where(rest > 1e-12 * dt_max, v * rest / dx, 0.0)
+    k_rest = np.array([substeps(f * nu_u) if f > 0.0 else 1 for f in frac])
+    r_rest = np.zeros(ts.size)
+    part = frac > 0.0
+    a, b = n_steps[part] * dt_max, ts[part]
+    if half_steps and inflow is not None:
+        # Split where the dx/2 run's last full step ends.
+        mid = a + 0.5 * dt_max
+        split = b > mid
+        m1 = _interval_means(problem, inflow, a, np.where(split, mid, b))
+        m2 = _interval_means(problem, inflow, np.where(split, mid, a), b)
+        r_rest[part] = np.where(
+            split, (0.5 * dt_max * m1 + (b - mid) * m2) / (b - a), m1
+        )
+    elif part.any():
+        r_rest[part] = _interval_means(problem, inflow, a, b)
+    wr, wh = np.empty(2 * k_full + 16), np.empty(2 * k_full + 16)
+    out_at = np.flatnonzero(is_out[1:])
+    feet_t, feet_x = [], []
+    poured = 0.0
+    j = 0
+    while j < ts.size:
+        # A block of stops whose full steps' inflows are computed at once.
+        k0 = int(n_steps[j - 1]) if j else 0
+        je = int(np.searchsorted(n_steps, k0 + _BLOCK_STEPS, side="right"))
+        je = max(je, j + 1)
+        k1 = int(n_steps[je - 1])
+        edges = dt_max * np.arange(k0, k1 + 1)
+        if k1 == k0:
+            r_in = np.empty(0)
+        elif half_steps and inflow is not None:
+            half = _inflow_means(
+                problem, inflow, dt_max * (k0 + 0.5 * np.arange(2 * (k1 - k0) + 1))
+            )
+            r_in = 0.5 * (half[0::2] + half[1::2])
+        else:
+            r_in = _inflow_means(problem, inflow, edges)
+        cum = np.concatenate(([0.0], np.cumsum(r_in))) * (v * dt_max)
+        prev = np.concatenate(([k0], n_steps[j : je - 1]))
+        first = (prev - k0).astype(np.int64)
+        n_full = (n_steps[j:je] - prev).astype(np.int64)
+        feet = np.empty(k1 - k0 if step_feet else 0)
+        jb, s0 = j, 0
+        while j < je:
+            q = int(np.searchsorted(out_at, j))
+            stop = min(int(out_at[q]) + 1, je) if q < out_at.size else je
+            jj, s0, grid.lead, upd = kernels.char_march(
+                grid.r, grid.h, grid.lead, _GUARD, _SUB_STEPS, r_in, first, n_full,
+                frac[jb:je], r_rest[jb:je], k_rest[jb:je], j - jb, s0, stop - jb,
+                nu_u, th * dx, k_full, dx, res.rec_front[1 + jb : 1 + je],
+                res.rec_wall[1 + jb : 1 + je], feet, wr, wh,
+            )  # fmt: skip
+            res.updates += upd
+            j = jb + int(jj)
+            if j < stop:
+                grid.make_room(_SUB_STEPS + 1 + _GUARD)
+                continue
+            if is_out[j]:  # stop j - 1 of ts, stops[j]
+                lo = grid.active()
+                rr, hh = grid.r[lo:], grid.h[lo:]
+                extra = 0.0
+                if frac[j - 1] > 0.0:
+                    r_o, h_o = np.empty(rr.size), np.empty(rr.size)
+                    kernels.char_step(
+                        rr, hh, float(r_rest[j - 1]), float(frac[j - 1]), nu_u,
+                        th * dx, int(k_rest[j - 1]), r_o, h_o, None,
+                    )  # fmt: skip
+                    rr, hh = r_o, h_o
+                    res.updates += rr.size
+                    extra = v * (ts[j - 1] - n_steps[j - 1] * dt_max) * r_rest[j - 1]
+                got = poured + cum[n_steps[j - 1] - k0]
+                grid.output(rr, hh, lo, got + extra, res)
+        poured += cum[-1]
+        if step_feet:
+            feet_t.append(edges[1:])
+            feet_x.append(feet)
+        res.steps += k1 - k0
+    if step_feet:
+        res.step_t = np.concatenate(feet_t) if feet_t else np.empty(0)
+        res.step_x = np.concatenate(feet_x) if feet_x else np.empty(0)
+    return _finish(grid, res)
+
+
+def _march_gated(
+    kernels, problem, inflow, r, h, stops, is_out, *, dx, dt_max, order, k_full,
+    substeps, step_feet, half_steps,
+) -> _March:  # fmt: skip
+    """The Courant-limited march (``upwind``, ``muscl``) through ``stops``.
+
+    Each chunk between two stops takes the largest uniform dt <= dt_max. The
+    arrival fractions (the part of each cell the front, moving at v, has crossed)
+    gate the erosion (``kernels.gate_erosion``); grains rolling at t = 0 have
+    arrived.
+    """
+    m = problem.material
+    v, vu, th = m.v, m.v_u, m.theta_f
+    grid = _Grid(kernels, r, h, dx, extra=[(r > 0.0).astype(float)])
+    res = _new_march(stops)
+    res.rec_front[0], res.rec_wall[0] = grid.record()
+    if is_out[0]:
+        grid.output(grid.r, grid.h, 0, 0.0, res)
+    poured = 0.0
+    # Each stage moves r by at most one cell (the face values are upwind).
+    stages = 1 if order == 1 else 2
+    work: list[np.ndarray] = []
+    for j in range(1, stops.size):
+        t_now, t_next = stops[j - 1], stops[j]
+        n_steps = max(1, math.ceil((t_next - t_now) / dt_max * (1.0 - 1e-12)))
+        dt = (t_next - t_now) / n_steps
+        edges = t_now + dt * np.arange(n_steps + 1)
+        edges[-1] = t_next
+        r_in = _inflow_means(problem, inflow, edges)
+        for s0 in range(0, n_steps, _SUB_STEPS):
+            c = min(n_steps - s0, _SUB_STEPS)
+            grid.make_room(stages * c + 1 + _GUARD)
+            lo = grid.lead - stages * c - 1 - _GUARD
+            if len(work) == 0 or work[0].size != grid.n:
+                work = [np.empty(grid.n) for _ in range(4)]
+            kernels.advance_gated(
+                grid.r[lo:], grid.h[lo:], grid.extra[0][lo:], r_in[s0 : s0 + c],
+                v * dt / dx, vu * dt / dx, th * dx, order, *(w[lo:] for w in work),
+            )  # fmt: skip
+            res.updates += float(c) * (grid.n - lo)
+            grid.lead = kernels.foot_from(grid.r, grid.h, lo, dx)[1]
+        poured += v * dt * float(r_in.sum())
+        res.steps += n_steps
+        res.rec_front[j], res.rec_wall[j] = grid.record()
+        if is_out[j]:
+            lo = grid.active()
+            grid.output(grid.r[lo:], grid.h[lo:], lo, poured, res)
+    return _finish(grid, res)
 
 
 def run_record(

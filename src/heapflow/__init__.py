@@ -21,6 +21,7 @@ from .params import (
     TablePile,
 )
 from .profiles import PiecewiseLinear
+from .resolution import ResolutionWarning
 from .solution import Solution
 from .solve import METHODS, solve
 from .sweeps import sweep
@@ -38,6 +39,7 @@ __all__ = [
     "Model",
     "PiecewiseLinear",
     "Problem",
+    "ResolutionWarning",
     "Solution",
     "TableInflow",
     "TablePile",

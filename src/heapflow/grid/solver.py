@@ -13,6 +13,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
+import warnings
 from collections.abc import Callable
 
 import numpy as np
@@ -22,9 +23,20 @@ from ..diagnostics import kinks, wall_extrapolate
 from ..events import Event, EventKind
 from ..params import Model, Problem, TableInflow, _cumulative_square
 from ..physics import deposit_slope, layer_width
+from ..resolution import ResolutionWarning, inflow_pulses
 from ..solution import Solution
 
-__all__ = ["GRID_OPTIONS", "MAX_BYTES", "MAX_CELL_UPDATES", "SCHEMES", "solve_grid"]
+__all__ = [
+    "GRID_OPTIONS",
+    "MAX_BYTES",
+    "MAX_CELL_UPDATES",
+    "PULSE_CELLS",
+    "SCHEMES",
+    "pulse_dx",
+    "solve_grid",
+    "substeps_array",
+    "warn_unresolved",
+]
 
 #: scheme name -> (spatial order, largest stable cfl, default cfl). The
 #: "characteristic" scheme has no cfl: its step is dx / v (order 0 marks it).
@@ -356,6 +368,76 @@ def _domain_length(problem, t_end, poured_total, extent0) -> float:
     return extent0 + reach
 
 
+# ----------------------------------------------------------------------- pulses
+#: Cells across the shortest inflow pulse (v tau / dx) at the default dx, per
+#: scheme (richardson: on its output grid, its fine run has twice as many).
+#: Measured on TableInflow(t=(0, .1, .1001, .1002, 5), r0=(0, 0, 1, 0, 0)):
+#: docs/method.md, "Short inflow pulses".
+PULSE_CELLS = {"characteristic": 20.0, "richardson": 16.0}
+
+
+def pulse_dx(pulses, v: float, scheme: str, t_end: float) -> float:
+    """The dx [L] that resolves the shortest of ``pulses`` with ``scheme``.
+
+    The characteristic schemes keep a packet's edges sharp: dx = v tau /
+    :data:`PULSE_CELLS`. ``upwind`` and ``muscl`` smear it over about
+    sqrt(dx v t): they resolve it only where that is below half its length,
+    dx <= (v tau / 2)^2 / (v t_end).
+    """
+    tau = min(p.duration for p in pulses)
+    if scheme in PULSE_CELLS:
+        return v * tau / PULSE_CELLS[scheme]
+    return (0.5 * v * tau) ** 2 / (v * t_end)
+
+
+def _fit_default_dx(
+    dx, length, t_end, v, vu, cfl, order, k, n_out, max_cell_updates, runs
+) -> float:
+    """The default dx, coarsened (if need be) until the run fits the work and
+    memory ceilings that :func:`check_grid_size` applies."""
+    for _ in range(60):
+        n_cells = max(math.ceil(length / dx) + _GUARD, 2 * _GUARD)
+        dt = cfl * dx / max(v, vu) if order > 0 else dx / v
+        work = float(n_cells) * math.ceil(t_end / dt) * k * (5.0 if runs else 1.0)
+        mem = 8.0 * n_cells * (6 + 2 * n_out) * (3.0 if runs else 1.0)
+        grow = max(math.sqrt(work / max_cell_updates), mem / MAX_BYTES)
+        if grow <= 1.0:
+            return dx
+        dx *= 1.01 * grow
+    return dx
+
+
+def warn_unresolved(pulses, dx, v, scheme, t_end, default_dx, max_cell_updates):
+    """Warn (:class:`heapflow.ResolutionWarning`) if dx cannot resolve a pulse."""
+    need = pulse_dx(pulses, v, scheme, t_end)
+    if dx <= need * (1.0 + 1e-9):
+        return
+    p = min(pulses, key=lambda q: q.duration)
+    what = f"the default dx = {dx:.3g}" if default_dx else f"dx = {dx!r}"
+    why = (
+        f" (the largest that fits max_cell_updates = {max_cell_updates:.3g} and "
+        f"{MAX_BYTES / 2**30:.0f} GiB; raise max_cell_updates)"
+        if default_dx
+        else ""
+    )
+    extra = (
+        ""
+        if scheme in PULSE_CELLS
+        else f"; scheme {scheme!r} smears a packet over about sqrt(dx v t), and "
+        f"scheme 'characteristic' resolves it with dx <= "
+        f"{pulse_dx(pulses, v, 'characteristic', t_end):.3g}"
+    )
+    warnings.warn(
+        f"the inflow pulse at t = {p.start:.6g} lasts {p.duration:.3g} (r0 above "
+        f"{p.base:.3g}), a packet {v * p.duration / dx:.3g} cells of {what} long"
+        f"{why}: h is first order in dx against the packet's length there (tens "
+        f"of percent at a few cells); dx <= {need:.3g} resolves it with scheme "
+        f"{scheme!r}{extra}",
+        ResolutionWarning,
+        stacklevel=4,
+    )
+
+
 # ---------------------------------------------------------------------- solver
 def solve_grid(
     problem: Problem,
@@ -511,6 +593,16 @@ def solve_grid(
         r_scale = mean2 / mean1 if mean1 > 0.0 else 0.0
     extent0 = _initial_extent(problem)
     length = _domain_length(problem, t_end, poured_guess, extent0)
+    # Short pulses of the inflow (a TableInflow that rises and falls back): the
+    # packet a pulse pours is v tau long, and the grid must resolve it.
+    pulses = []
+    if inflow is None:
+        total = problem.initial_mass() / v + float(problem.inflow.cumulative(t_end))
+        pulses = inflow_pulses(problem.inflow, t_end, total)
+    if pulses:
+        # A packet runs at v and leaves a sheet behind it: the slope bound of the
+        # reach does not hold, the speed bound does.
+        length = max(length, extent0 + v * t_end)
     default_dx = dx is None
     if default_dx:
         # The characteristic scheme's step is dx / v, several times longer than
@@ -520,12 +612,22 @@ def solve_grid(
         guesses = [length / (5.0 * per)] if length > 0 else []
         if r_scale > 0.0:
             guesses.append(layer_width(mat, r_scale) / per)
+        if pulses and order == 0:
+            guesses.append(pulse_dx(pulses, v, scheme, t_end))
         dx = min(guesses) if guesses else 1.0
     else:
         dx = _check_positive("dx", dx, "the cell width must be finite and > 0")
+    substeps = fine_substeps if _fine_h or scheme == "richardson" else char_substeps
+    k_check = substeps(vu / v) if order == 0 else 1
+    if default_dx and pulses and order == 0:
+        dx = _fit_default_dx(
+            dx, length, t_end, v, vu, cfl, order, k_check, te.size,
+            max_cell_updates, scheme == "richardson",
+        )  # fmt: skip
+    if pulses and not _step_feet:
+        warn_unresolved(pulses, dx, v, scheme, t_end, default_dx, max_cell_updates)
     n_cells = max(math.ceil(length / dx) + _GUARD, 2 * _GUARD)
     dt_max = cfl * dx / max(v, vu) if order > 0 else dx / v
-    substeps = fine_substeps if _fine_h or scheme == "richardson" else char_substeps
     check_grid_size(
         dx=dx,
         default_dx=default_dx,
@@ -536,7 +638,7 @@ def solve_grid(
         n_cells=n_cells,
         t_end=t_end,
         dt=dt_max,
-        substeps=substeps(vu / v) if order == 0 else 1,
+        substeps=k_check,
         n_out=te.size,
         max_cell_updates=max_cell_updates,
         runs=scheme == "richardson",
@@ -742,7 +844,7 @@ def _march_char(
     n_steps = np.floor(ts / dt_max * (1.0 + 1e-12)).astype(np.int64)
     rest = ts - n_steps * dt_max
     frac = np.where(rest > 1e-12 * dt_max, v * rest / dx, 0.0)
-    k_rest = np.array([substeps(f * nu_u) if f > 0.0 else 1 for f in frac])
+    k_rest = substeps_array(frac * nu_u, fine=substeps is fine_substeps)
     r_rest = np.zeros(ts.size)
     part = frac > 0.0
     a, b = n_steps[part] * dt_max, ts[part]
@@ -1032,6 +1134,17 @@ def fine_substeps(nu_u: float) -> int:
     if nu_u > 1.0:
         k = max(k, math.ceil(2.0 * nu_u * (1.0 - 1e-12)))
     return k
+
+
+def substeps_array(nu_u: np.ndarray, fine: bool = False) -> np.ndarray:
+    """:func:`char_substeps` (``fine``: :func:`fine_substeps`) of every element of
+    ``nu_u`` at once, as int64; 1 where nu_u <= 0."""
+    nu = np.asarray(nu_u, dtype=float)
+    k = np.maximum(1.0, np.ceil(nu / 0.9))
+    k = np.where(nu / k > 0.8, np.ceil(nu / 0.8), k)
+    if fine:
+        k = np.where(nu > 1.0, np.maximum(k, np.ceil(2.0 * nu * (1.0 - 1e-12))), k)
+    return np.maximum(k, 1.0).astype(np.int64)
 
 
 def _centres(n: int, dx: float) -> np.ndarray:

@@ -263,3 +263,51 @@ def test_twins_without_jit():
     ]
     res = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, res.stdout + res.stderr
+
+
+@pytest.mark.parametrize("n", [24, 60, 400])
+@pytest.mark.parametrize("feet", [False, True])
+def test_char_march_matches_twin(n, feet):
+    # The kernel takes each record's partial step on a few cells only (the foot's
+    # and the wall's windows); the twin takes it on a copy of the whole grid. The
+    # march, the records and the feet after every step must agree. The grid is
+    # empty on its left part, as the driver keeps it (lead = first wet cell).
+    dx, nu_u, k = 0.01, 10 / 3, 5
+    for trial in range(3):
+        r, h = _random_state(n)
+        lead = int(RNG.integers(n // 2, n + 1))
+        r[:lead], h[:lead] = 0.0, 0.0
+        n_stops = 12
+        n_full = RNG.integers(0, 4, n_stops).astype(np.int64)
+        first = np.concatenate(([0], np.cumsum(n_full)[:-1])).astype(np.int64)
+        r_in = RNG.uniform(0.0, 0.2, int(n_full.sum()))
+        frac = RNG.uniform(0.0, 1.0, n_stops) * (RNG.uniform(size=n_stops) > 0.3)
+        r_rest = RNG.uniform(0.0, 0.2, n_stops)
+        k_rest = np.maximum(1, np.ceil(frac * nu_u / 0.8)).astype(np.int64)
+        out = []
+        for mod in (K, R):
+            rr, hh = r.copy(), h.copy()
+            rec = np.full((2, n_stops), np.nan)
+            ft = np.full(r_in.size if feet else 0, np.nan)
+            wr, wh = np.empty(2 * k + 16), np.empty(2 * k + 16)
+            j, s, ld, _ = mod.char_march(
+                rr, hh, lead, 2, 3, r_in, first, n_full, frac, r_rest, k_rest,
+                0, 0, n_stops, nu_u, 0.02, k, dx, rec[0], rec[1], ft, wr, wh,
+            )  # fmt: skip
+            out.append((rr, hh, rec, ft, j, s, ld))
+        (rk, hk, reck, ftk, *endk), (rt, ht, rect, ftt, *endt) = out
+        np.testing.assert_array_equal(rk, rt)
+        np.testing.assert_array_equal(hk, ht)
+        assert endk == endt, (endk, endt)
+        done = endk[0]  # stops done before the grid would need to grow
+        np.testing.assert_allclose(
+            reck[:, :done], rect[:, :done], rtol=0, atol=1e-12, err_msg=f"{trial}"
+        )
+        np.testing.assert_allclose(ftk, ftt, rtol=0, atol=1e-12)
+
+
+def test_the_foot_of_an_empty_state_is_the_wall_exactly():
+    for n in (2, 3, 1000):
+        z = np.zeros(n)
+        assert K.foot_from(z, z, 0, 0.013) == (0.0, n)
+        assert R.foot_from(z, z, 0, 0.013) == (0.0, n)

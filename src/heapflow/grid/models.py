@@ -26,6 +26,7 @@ import numpy as np
 from ..diagnostics import foot, wall_extrapolate
 from ..params import Problem
 from ..physics import deposit_slope, layer_width
+from ..resolution import inflow_pulses
 from ..solution import Solution
 from .solver import (
     _GUARD,
@@ -44,7 +45,9 @@ from .solver import (
     check_initial_mass,
     check_n_record,
     pad_outputs,
+    pulse_dx,
     run_record,
+    warn_unresolved,
 )
 
 __all__ = ["MODEL_SCHEMES", "model_weights", "solve_models"]
@@ -243,15 +246,28 @@ def solve_models(
         else:
             reach = (6.0 * a * mass / slope) ** (1.0 / 3.0)
         length = extent0 + min(speed * t_end, 1.5 * reach)
+    # Short inflow pulses (as in solver.solve_grid): resolved by the default dx of
+    # the characteristic scheme, warned about where a given dx cannot. The
+    # Godunov scheme (v(r)) is not covered: its packets move at g r / 2.
+    pulses = []
+    if inflow is None and scheme == "characteristic":
+        total = problem.initial_mass() / v + float(problem.inflow.cumulative(t_end))
+        pulses = inflow_pulses(problem.inflow, t_end, total)
     default_dx = dx is None
     if default_dx:
         guesses = [max(length, 1e-12) / 200.0]
         if r_scale > 0.0:
             eff = mat if not thin else type(mat)(v=v, v_u=gam * r_scale, theta_f=th)
             guesses.append(layer_width(eff, r_scale) / 40.0)
+        if pulses:
+            guesses.append(pulse_dx(pulses, v, "characteristic", t_end))
         dx = min(guesses)
     else:
         dx = _check_positive("dx", dx, "the cell width must be finite and > 0")
+    if pulses:
+        warn_unresolved(
+            pulses, dx, v, "characteristic", t_end, default_dx, max_cell_updates, 5
+        )
     dx_given = dx
     if wall_l is not None:
         n_cells = max(2, math.ceil(wall_l / dx - 1e-9))

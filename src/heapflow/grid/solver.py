@@ -407,8 +407,11 @@ def _fit_default_dx(
     return dx
 
 
-def warn_unresolved(pulses, dx, v, scheme, t_end, default_dx, max_cell_updates):
-    """Warn (:class:`heapflow.ResolutionWarning`) if dx cannot resolve a pulse."""
+def warn_unresolved(
+    pulses, dx, v, scheme, t_end, default_dx, max_cell_updates, stacklevel=4
+):
+    """Warn (:class:`heapflow.ResolutionWarning`) if dx cannot resolve a pulse;
+    ``stacklevel`` points the warning at the user's ``heapflow.solve`` call."""
     need = pulse_dx(pulses, v, scheme, t_end)
     if dx <= need * (1.0 + 1e-9):
         return
@@ -434,7 +437,7 @@ def warn_unresolved(pulses, dx, v, scheme, t_end, default_dx, max_cell_updates):
         f"of percent at a few cells); dx <= {need:.3g} resolves it with scheme "
         f"{scheme!r}{extra}",
         ResolutionWarning,
-        stacklevel=4,
+        stacklevel=stacklevel,
     )
 
 

@@ -284,18 +284,25 @@ def test_char_march_matches_twin(n, feet):
         frac = RNG.uniform(0.0, 1.0, n_stops) * (RNG.uniform(size=n_stops) > 0.3)
         r_rest = RNG.uniform(0.0, 0.2, n_stops)
         k_rest = np.maximum(1, np.ceil(frac * nu_u / 0.8)).astype(np.int64)
+        # Every third stop is an output.
+        out_of = np.where(np.arange(n_stops) % 3 == 1, np.arange(n_stops) // 3, -1)
+        n_out = int((out_of >= 0).sum())
         out = []
         for mod in (K, R):
             rr, hh = r.copy(), h.copy()
             rec = np.full((2, n_stops), np.nan)
             ft = np.full(r_in.size if feet else 0, np.nan)
             wr, wh = np.empty(2 * k + 16), np.empty(2 * k + 16)
+            rows = np.zeros((2, n_out, n))
+            of, ol = np.full(n_out, np.nan), np.full(n_out, -1, dtype=np.int64)
             j, s, ld, _ = mod.char_march(
                 rr, hh, lead, 2, 3, r_in, first, n_full, frac, r_rest, k_rest,
                 0, 0, n_stops, nu_u, 0.02, k, dx, rec[0], rec[1], ft, wr, wh,
+                out_of.astype(np.int64), rows[0], rows[1], of, ol,
             )  # fmt: skip
-            out.append((rr, hh, rec, ft, j, s, ld))
-        (rk, hk, reck, ftk, *endk), (rt, ht, rect, ftt, *endt) = out
+            out.append((rr, hh, rec, ft, rows, of, ol, j, s, ld))
+        (rk, hk, reck, ftk, rowk, ofk, olk, *endk) = out[0]
+        (rt, ht, rect, ftt, rowt, oft, olt, *endt) = out[1]
         np.testing.assert_array_equal(rk, rt)
         np.testing.assert_array_equal(hk, ht)
         assert endk == endt, (endk, endt)
@@ -304,6 +311,12 @@ def test_char_march_matches_twin(n, feet):
             reck[:, :done], rect[:, :done], rtol=0, atol=1e-12, err_msg=f"{trial}"
         )
         np.testing.assert_allclose(ftk, ftt, rtol=0, atol=1e-12)
+        got = out_of[:done][out_of[:done] >= 0]
+        np.testing.assert_array_equal(rowk[:, got], rowt[:, got])
+        np.testing.assert_allclose(ofk[got], oft[got], rtol=0, atol=1e-12)
+        np.testing.assert_array_equal(olk[got], olt[got])
+        # An output's foot is its record's (the same partial step).
+        np.testing.assert_array_equal(ofk[got], reck[0, :done][out_of[:done] >= 0])
 
 
 def test_the_foot_of_an_empty_state_is_the_wall_exactly():

@@ -526,9 +526,41 @@ def _partial_window(r, h, a, b, r_in, frac, nu_u, theta_dx, k, wr, wh):
 
 
 @njit(**_CHAR_JIT)
+def _record_at(r, h, lead, guard, fr, r_rest, kr, nu_u, theta_dx, dx, wr, wh):
+    """(foot [L], h at the wall [L], cells swept) of the state a partial step of
+    ``fr`` beyond (r, h): the step taken on the foot's and the wall's windows only
+    (:func:`_partial_window`); ``fr`` 0: of (r, h) itself."""
+    n = r.shape[0]
+    if fr <= 0.0:
+        return foot_from(r, h, lead, dx)[0], 1.5 * h[n - 1] - 0.5 * h[n - 2], 0.0
+    lo = max(lead - 1 - guard, 0)
+    le = min(lead, n - 1)
+    a = max(le - 2 - kr, lo)
+    b = min(le + 4, n)
+    aw = max(n - 3 - kr, lo)
+    if b >= aw:  # the two windows meet: one from a to the wall
+        _partial_window(r, h, a, n, r_rest, fr, nu_u, theta_dx, kr, wr, wh)
+        m = n - a
+        xf = foot_from(wr[:m], wh[:m], 0, dx)[0]
+        return xf, 1.5 * wh[m - 1] - 0.5 * wh[m - 2], float(m)
+    _partial_window(r, h, a, b, r_rest, fr, nu_u, theta_dx, kr, wr, wh)
+    m = b - a
+    i = 0
+    while i < m and wr[i] + wh[i] <= 0.0:
+        i += 1
+    # The window holds the first non-empty cell (lead - 1 or lead after the
+    # step) with its two neighbours uphill (b >= lead + 4).
+    xf = foot_at(wr[:m], wh[:m], i, n - b, dx) if i < m else 0.0
+    _partial_window(r, h, aw, n, r_rest, fr, nu_u, theta_dx, kr, wr, wh)
+    mw = n - aw
+    return xf, 1.5 * wh[mw - 1] - 0.5 * wh[mw - 2], float(m + mw)
+
+
+@njit(**_CHAR_JIT)
 def char_march(
     r, h, lead, guard, sub, r_in, first, n_full, frac, r_in_rest, k_rest, j0, s0,
-    j1, nu_u, theta_dx, k, dx, rec_front, rec_wall, feet, wr, wh,
+    j1, nu_u, theta_dx, k, dx, rec_front, rec_wall, feet, wr, wh, out_of, out_r,
+    out_h, out_front, out_lead,
 ):  # fmt: skip
     """March the characteristic scheme through the stops j0 ... j1 - 1 in place,
     recording the foot and the wall height at each; the driver's inner loop.
@@ -543,7 +575,11 @@ def char_march(
     further on. That partial step is taken on a copy of the few cells that the
     foot and the wall height read (:func:`_partial_window`), so the march itself
     only takes full steps. With ``feet.size > 0`` the foot after every full step
-    goes to ``feet`` (at the step's index in ``r_in``).
+    goes to ``feet`` (at the step's index in ``r_in``). A stop j with
+    ``out_of[j] = o >= 0`` is an output: its state (after the partial step, on
+    the whole part that holds the pile) goes to row o of ``out_r``, ``out_h``
+    (as wide as r; the cells left of the pile are not written), its foot to
+    ``out_front[o]`` and its first non-empty cell to ``out_lead[o]``.
 
     Returns ``(j, s, lead, updates)``: the stop and step it stopped at (j1, 0 when
     done; earlier where lo would fall off the grid: the driver grows it and calls
@@ -576,34 +612,33 @@ def char_march(
             lead = foot_from(r, h, max(lead - c - 1, 0), dx)[1]
             done += c
         fr = frac[j]
-        if fr <= 0.0:
-            rec_front[j] = foot_from(r, h, lead, dx)[0]
-            rec_wall[j] = 1.5 * h[n - 1] - 0.5 * h[n - 2]
+        xf, wall, upd = _record_at(
+            r, h, lead, guard, fr, r_in_rest[j], k_rest[j], nu_u, theta_dx, dx, wr, wh
+        )
+        rec_front[j] = xf
+        rec_wall[j] = wall
+        updates += upd
+        o = out_of[j]
+        if o < 0:
             continue
-        kr = k_rest[j]
+        # An output: the state (after the partial step) from a guard left of the
+        # foot to the wall; the row's cells further left stay 0 (bare bed).
         lo = max(lead - 1 - guard, 0)
-        le = min(lead, n - 1)
-        a = max(le - 2 - kr, lo)
-        b = min(le + 4, n)
-        aw = max(n - 3 - kr, lo)
-        if b >= aw:  # the two windows meet: one from a to the wall
-            _partial_window(r, h, a, n, r_in_rest[j], fr, nu_u, theta_dx, kr, wr, wh)
-            m = n - a
-            xf, i = foot_from(wr[:m], wh[:m], 0, dx)
-            rec_front[j] = xf
-            rec_wall[j] = 1.5 * wh[m - 1] - 0.5 * wh[m - 2]
-            updates += float(m)
-            continue
-        _partial_window(r, h, a, b, r_in_rest[j], fr, nu_u, theta_dx, kr, wr, wh)
-        m = b - a
-        i = 0
-        while i < m and wr[i] + wh[i] <= 0.0:
-            i += 1
-        # The window holds the first non-empty cell (lead - 1 or lead after the
-        # step) with its two neighbours uphill (b >= lead + 4).
-        rec_front[j] = foot_at(wr[:m], wh[:m], i, n - b, dx) if i < m else 0.0
-        _partial_window(r, h, aw, n, r_in_rest[j], fr, nu_u, theta_dx, kr, wr, wh)
-        mw = n - aw
-        rec_wall[j] = 1.5 * wh[mw - 1] - 0.5 * wh[mw - 2]
-        updates += float(m + mw)
+        ro = out_r[o]
+        ho = out_h[o]
+        if fr > 0.0:
+            kr = k_rest[j]
+            b2, hl2 = _char_buffers(nu_u, fr, kr)
+            _char_sweep(
+                r[lo:], h[lo:], r_in_rest[j], fr, nu_u, theta_dx, kr, ro[lo:],
+                ho[lo:], b2, hl2,
+            )  # fmt: skip
+            updates += float(n - lo)
+        else:
+            for i in range(lo, n):
+                ro[i] = r[i]
+                ho[i] = h[i]
+        xo, io = foot_from(ro, ho, lo, dx)
+        out_front[o] = xo
+        out_lead[o] = io
     return j1, 0, lead, updates

@@ -157,7 +157,8 @@ def foot_from(r, h, start, dx) -> tuple[float, int]:
 
 def char_march(
     r, h, lead, guard, sub, r_in, first, n_full, frac, r_in_rest, k_rest, j0, s0,
-    j1, nu_u, theta_dx, k, dx, rec_front, rec_wall, feet, wr, wh,
+    j1, nu_u, theta_dx, k, dx, rec_front, rec_wall, feet, wr, wh, out_of, out_r,
+    out_h, out_front, out_lead,
 ):  # fmt: skip
     """Twin of :func:`heapflow.grid._kernels.char_march`: the partial step of each
     record on a copy of the whole grid (``wr``, ``wh`` unused)."""
@@ -189,4 +190,9 @@ def char_march(
             char_step(r, h, r_in_rest[j], frac[j], nu_u, theta_dx, kr, rr, hh, None)
         rec_front[j] = foot_from(rr, hh, 0, dx)[0]
         rec_wall[j] = 1.5 * hh[-1] - 0.5 * hh[-2]
+        o = int(out_of[j])
+        if o >= 0:
+            lo = max(lead - 1 - guard, 0)
+            out_r[o, lo:], out_h[o, lo:] = rr[lo:], hh[lo:]
+            out_front[o], out_lead[o] = foot_from(out_r[o], out_h[o], 0, dx)
     return j1, 0, lead, updates

@@ -657,10 +657,12 @@ def solve_grid(
     kernels = _load_kernels(backend)
     t0_cpu, t0_wall = time.process_time(), time.perf_counter()
 
-    # The grid holds the initial pile and a margin, and grows to the left as the
-    # pile spreads; each step sweeps only the cells from a few left of the foot's
-    # reach to the wall (the cells further left are bare bed).
-    n_cells = math.ceil(extent0 / dx) + 4 * _GUARD
+    # The grid is allocated for the mass-balance reach (the memory check counted
+    # it) and grows to the left if the pile spreads further; each step sweeps only
+    # the cells from a few left of the foot's reach to the wall (the cells further
+    # left are bare bed), and the solution's grid ends a guard left of the
+    # furthest foot.
+    n_cells = max(n_cells, math.ceil(extent0 / dx) + 4 * _GUARD)
     faces = dx * (np.arange(-n_cells, 1, dtype=float))
     h = _cell_means(problem, faces)
     r = _rolling_means(problem, faces)
@@ -679,9 +681,9 @@ def solve_grid(
     wall_s = time.perf_counter() - t0_wall
     n_final = res.n_final
     x = _centres(n_final, dx)
-    R, H = pad_outputs(res.out_r, res.out_h, n_final)
+    R, H = res.R, res.H
     t_out = stops[is_out]
-    total = (R + H).sum(axis=1) * dx
+    total = (R.sum(axis=1) + H.sum(axis=1)) * dx
     poured_out = mass0 + np.asarray(res.out_poured)
     record_of_run = run_record(
         dx=dx,
@@ -745,6 +747,8 @@ class _March:
     grown: int
     step_t: np.ndarray
     step_x: np.ndarray
+    R: np.ndarray | None = None
+    H: np.ndarray | None = None
 
 
 class _Grid:
@@ -763,6 +767,10 @@ class _Grid:
         self.lead = kernels.foot_from(r, h, 0, 1.0)[1]
         self.grown = 0
         self.lead_min = self.lead
+        # Output rows as wide as the grid (the characteristic march), and the
+        # first non-empty cell of each.
+        self.rows: list[np.ndarray] = []
+        self.row_lead = np.zeros(0, dtype=np.int64)
 
     @property
     def n(self) -> int:
@@ -777,6 +785,10 @@ class _Grid:
         self.r = np.concatenate((pad, self.r))
         self.h = np.concatenate((pad, self.h))
         self.extra = [np.concatenate((pad, e)) for e in self.extra]
+        self.rows = [
+            np.concatenate((np.zeros((q.shape[0], add)), q), axis=1) for q in self.rows
+        ]
+        self.row_lead += add
         self.lead += add
         self.lead_min += add
         self.grown += 1
@@ -810,8 +822,15 @@ def _new_march(stops) -> _March:
 
 
 def _finish(grid: _Grid, res: _March) -> _March:
-    lead = min(grid.lead_min, grid.lead)
+    """The final grid: from a guard left of the furthest foot to the wall; the
+    outputs on it (``res.R``, ``res.H``)."""
+    lead = min(grid.lead_min, grid.lead, int(np.min(grid.row_lead, initial=grid.n)))
     res.n_final = max([grid.n - max(lead - _GUARD, 0), *(a.size for a in res.out_r)])
+    if grid.rows:
+        cut = grid.n - res.n_final
+        res.R, res.H = (np.ascontiguousarray(q[:, cut:]) for q in grid.rows)
+    else:
+        res.R, res.H = pad_outputs(res.out_r, res.out_h, res.n_final)
     res.grown = grid.grown
     return res
 
@@ -863,7 +882,17 @@ def _march_char(
     elif part.any():
         r_rest[part] = _interval_means(problem, inflow, a, b)
     wr, wh = np.empty(2 * k_full + 16), np.empty(2 * k_full + 16)
-    out_at = np.flatnonzero(is_out[1:])
+    # Outputs: rows as wide as the grid (grown with it), filled by the kernel.
+    n_out = int(is_out.sum())
+    grid.rows = [np.zeros((n_out, grid.n)), np.zeros((n_out, grid.n))]
+    grid.row_lead = np.full(n_out, grid.n, dtype=np.int64)
+    out_front = np.zeros(n_out)
+    out_of = np.where(is_out[1:], np.cumsum(is_out)[1:] - 1, -1).astype(np.int64)
+    out_poured = np.zeros(n_out)
+    if is_out[0]:
+        grid.rows[0][0], grid.rows[1][0] = grid.r, grid.h
+        out_front[0], grid.row_lead[0] = kernels.foot_from(grid.r, grid.h, 0, dx)
+    extra = np.where(frac > 0.0, v * rest * r_rest, 0.0)
     feet_t, feet_x = [], []
     poured = 0.0
     j = 0
@@ -890,34 +919,20 @@ def _march_char(
         feet = np.empty(k1 - k0 if step_feet else 0)
         jb, s0 = j, 0
         while j < je:
-            q = int(np.searchsorted(out_at, j))
-            stop = min(int(out_at[q]) + 1, je) if q < out_at.size else je
             jj, s0, grid.lead, upd = kernels.char_march(
                 grid.r, grid.h, grid.lead, _GUARD, _SUB_STEPS, r_in, first, n_full,
-                frac[jb:je], r_rest[jb:je], k_rest[jb:je], j - jb, s0, stop - jb,
+                frac[jb:je], r_rest[jb:je], k_rest[jb:je], j - jb, s0, je - jb,
                 nu_u, th * dx, k_full, dx, res.rec_front[1 + jb : 1 + je],
-                res.rec_wall[1 + jb : 1 + je], feet, wr, wh,
+                res.rec_wall[1 + jb : 1 + je], feet, wr, wh, out_of[jb:je],
+                grid.rows[0], grid.rows[1], out_front, grid.row_lead,
             )  # fmt: skip
             res.updates += upd
             j = jb + int(jj)
-            if j < stop:
+            if j < je:
                 grid.make_room(_SUB_STEPS + 1 + _GUARD)
-                continue
-            if is_out[j]:  # stop j - 1 of ts, stops[j]
-                lo = grid.active()
-                rr, hh = grid.r[lo:], grid.h[lo:]
-                extra = 0.0
-                if frac[j - 1] > 0.0:
-                    r_o, h_o = np.empty(rr.size), np.empty(rr.size)
-                    kernels.char_step(
-                        rr, hh, float(r_rest[j - 1]), float(frac[j - 1]), nu_u,
-                        th * dx, int(k_rest[j - 1]), r_o, h_o, None,
-                    )  # fmt: skip
-                    rr, hh = r_o, h_o
-                    res.updates += rr.size
-                    extra = v * (ts[j - 1] - n_steps[j - 1] * dt_max) * r_rest[j - 1]
-                got = poured + cum[n_steps[j - 1] - k0]
-                grid.output(rr, hh, lo, got + extra, res)
+        here = out_of[jb:je] >= 0
+        got = poured + cum[n_steps[jb:je] - k0] + extra[jb:je]
+        out_poured[out_of[jb:je][here]] = got[here]
         poured += cum[-1]
         if step_feet:
             feet_t.append(edges[1:])
@@ -926,6 +941,8 @@ def _march_char(
     if step_feet:
         res.step_t = np.concatenate(feet_t) if feet_t else np.empty(0)
         res.step_x = np.concatenate(feet_x) if feet_x else np.empty(0)
+    res.out_front = list(out_front)
+    res.out_poured = list(out_poured)
     return _finish(grid, res)
 
 

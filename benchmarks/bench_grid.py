@@ -4,6 +4,7 @@ Run from the repository root::
 
     python benchmarks/bench_grid.py            # everything (a few minutes)
     python benchmarks/bench_grid.py --quick    # smaller sizes
+    python benchmarks/bench_grid.py --only fixed-costs   # or numpy-bar, ...
 
 It prints Markdown tables, pasted into the "Grid solver" section of
 benchmarks/RESULTS.md. Single-threaded throughout (numba kernels are serial).
@@ -299,6 +300,125 @@ def feet_overhead() -> str:
     return "v_u/v = 3.3 (5 sub-steps), best of 7\n\n" + "\n".join(rows)
 
 
+def _timed_solve(p, t_end, dx, repeat):
+    """Best of ``repeat`` whole ``hf.solve`` calls (process time) and, for that
+    call, the process time inside the march kernel and in the event detection."""
+    import heapflow.grid.solver as S
+
+    acc = {"kernel": 0.0, "events": 0.0}
+
+    def wrap(mod, name, key):
+        f = getattr(mod, name)
+
+        def g(*a, **kw):
+            t0 = time.process_time()
+            out = f(*a, **kw)
+            acc[key] += time.process_time() - t0
+            return out
+
+        setattr(mod, name, g)
+        return f
+
+    saved = (wrap(K, "char_march", "kernel"), wrap(S, "_events", "events"))
+    try:
+        best = None
+        for _ in range(repeat):
+            acc["kernel"] = acc["events"] = 0.0
+            t0 = time.process_time()
+            sol = hf.solve(p, t_end, dx=dx)
+            tot = time.process_time() - t0
+            if best is None or tot < best[0]:
+                best = (tot, acc["kernel"], acc["events"], sol)
+    finally:
+        K.char_march, S._events = saved
+    return best
+
+
+def fixed_costs(quick: bool) -> str:
+    """Time outside the kernel over kernel time, default solve (n_record = 2001,
+    101 outputs), case (i), for runs of about 1e7 and 1e8 cell updates."""
+    rows = [
+        "| v_u/v | dx | t_end | cell updates | cells | total [ms] | kernel [ms] | "
+        "events [ms] | (total - kernel) / kernel |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    runs = [(1e-3, 10.0, 7)] + ([] if quick else [(3.3e-4, 10.0, 3)])
+    for v_u in (1 / 0.3, 0.5):
+        p = hf.Problem(material=hf.Material(v=1.0, v_u=v_u, theta_f=0.5))
+        hf.solve(p, 0.5, dx=0.01)  # JIT warm-up
+        for dx, t_end, repeat in runs:
+            tot, ker, ev, sol = _timed_solve(p, t_end, dx, repeat)
+            rows.append(
+                f"| {v_u:.3g} | {dx:g} | {t_end:g} | {sol.stats['cell_updates']:.3g} "
+                f"| {sol.stats['cells']} | {tot * 1e3:.1f} | {ker * 1e3:.1f} | "
+                f"{ev * 1e3:.1f} | {(tot - ker) / ker:.3f} |"
+            )
+    return (
+        "Best of 7 (1e7) or 3 (1e8) whole `hf.solve` calls, process time; kernel = "
+        "time inside `char_march`, events = `diagnostics.kinks` on the front and "
+        "the wall height (2001 samples each).\n\n" + "\n".join(rows)
+    )
+
+
+def numpy_upwind(mat, r0, dx, t_end, length):
+    """A plain NumPy first-order scheme for Eq. (e1): upwind transport of r at
+    cfl 0.9, the exchange v_u (h_x - theta_f) dt only where grains roll, limited
+    to the grains present; a fixed grid of ``length`` [L] (the bar a user would
+    write in an afternoon). Returns r, h on the grid."""
+    v, vu, th = mat.v, mat.v_u, mat.theta_f
+    n = int(np.ceil(length / dx))
+    dt = 0.9 * dx / max(v, vu)
+    steps = int(np.ceil(t_end / dt))
+    dt = t_end / steps
+    nu, nu_u = v * dt / dx, vu * dt / dx
+    r, h = np.zeros(n), np.zeros(n)
+    r_right = np.empty(n)
+    h_left = np.empty(n)
+    for _ in range(steps):
+        r_right[:-1] = r[1:]
+        r_right[-1] = r0
+        r_star = r + nu * (r_right - r)
+        h_left[1:] = h[:-1]
+        h_left[0] = h[0]
+        ex = nu_u * ((h - h_left) - th * dx)
+        ex = np.minimum(np.maximum(ex, -r_star), h) * (r_star > 0.0)
+        r = r_star + ex
+        h = h - ex
+    return r, h
+
+
+def numpy_bar(quick: bool) -> str:
+    """Time to solution of ``hf.solve`` (default scheme and options) against
+    :func:`numpy_upwind` at the same dx, case (i)."""
+    rows = [
+        "| v_u/v | dx | t_end | NumPy upwind [s] | hf.solve [s] | ratio |",
+        "|---|---|---|---|---|---|",
+    ]
+    cases = [(1e-3, 4.0)] if quick else [(1e-3, 4.0), (1e-3, 10.0)]
+    for v_u in (1 / 0.3, 0.5):
+        mat = hf.Material(v=1.0, v_u=v_u, theta_f=0.5)
+        p = hf.Problem(material=mat)
+        hf.solve(p, 0.5, dx=0.01)
+        for dx, t_end in cases:
+            # Its grid: the pile's reach by mass balance (as heapflow's guess).
+            a = v_u * 0.5 / (1.0 + v_u)
+            length = 1.5 * np.sqrt(2.0 * 0.1 * t_end / a)
+            t_np = np.inf
+            for _ in range(3):
+                t0 = time.process_time()
+                numpy_upwind(mat, 0.1, dx, t_end, length)
+                t_np = min(t_np, time.process_time() - t0)
+            t_hf = _timed_solve(p, t_end, dx, 5)[0]
+            rows.append(
+                f"| {v_u:.3g} | {dx:g} | {t_end:g} | {t_np:.3f} | {t_hf:.4f} | "
+                f"{t_np / t_hf:.0f} |"
+            )
+    return (
+        "Process time, best of 3 (NumPy) and 5 (hf.solve, the whole call: set-up, "
+        "march, 101 outputs, 2001 records, events).\n\n" + "\n".join(rows)
+    )
+
+
 def cold_start() -> str:
     code = (
         "import time; t0 = time.perf_counter(); import heapflow as hf; "
@@ -350,7 +470,14 @@ def main(argv=None) -> int:
     ap.add_argument("--quick", action="store_true")
     ap.add_argument(
         "--only",
-        choices=("throughput", "work-precision", "feet", "cold-start"),
+        choices=(
+            "throughput",
+            "work-precision",
+            "feet",
+            "cold-start",
+            "fixed-costs",
+            "numpy-bar",
+        ),
         help="run one part only",
     )
     args = ap.parse_args(argv)
@@ -360,6 +487,8 @@ def main(argv=None) -> int:
         "work-precision": ("Work-precision", lambda: work_precision(args.quick)),
         "feet": ("Foot after every step (richardson's runs)", feet_overhead),
         "cold-start": ("Cold start", cold_start),
+        "fixed-costs": ("Fixed costs of a solve", lambda: fixed_costs(args.quick)),
+        "numpy-bar": ("Against a plain NumPy scheme", lambda: numpy_bar(args.quick)),
     }
     for key, (title, make) in parts.items():
         if args.only in (None, key):

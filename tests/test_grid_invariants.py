@@ -63,6 +63,9 @@ def _check(sol, t_end):
     assert np.all(np.diff(sol.front) <= dx)
 
 
+# Random tables include pours of a few cells of this coarse dx, which warn
+# (heapflow.ResolutionWarning, test_grid_resolution.py); the invariants hold anyway.
+@pytest.mark.filterwarnings("ignore::heapflow.ResolutionWarning")
 @settings(max_examples=36, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(
     pile=piles(),

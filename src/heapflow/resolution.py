@@ -23,9 +23,12 @@ from .params import TableInflow
 __all__ = ["MIN_PULSE_SHARE", "Pulse", "ResolutionWarning", "inflow_pulses"]
 
 #: A pulse counts when the grains it pours above its base are at least this share
-#: of all the grains of the problem by t_end (initial pile + poured): a smaller one
-#: cannot move the relative L1 error of h by more than about this much.
-MIN_PULSE_SHARE = 0.01
+#: of all the grains of the problem by t_end (initial pile + poured): the grid's
+#: error on a smaller one, even at a few cells, moves L1(h) over the grains in h by
+#: a few percent at most (the error on an unresolved packet is about half of its
+#: grains), and a fast ripple of the inflow (each bump a fraction of a percent)
+#: is not a pulse.
+MIN_PULSE_SHARE = 0.05
 
 
 class ResolutionWarning(UserWarning):

@@ -374,6 +374,9 @@ def _domain_length(problem, t_end, poured_total, extent0) -> float:
 #: Measured on TableInflow(t=(0, .1, .1001, .1002, 5), r0=(0, 0, 1, 0, 0)):
 #: docs/method.md, "Short inflow pulses".
 PULSE_CELLS = {"characteristic": 20.0, "richardson": 16.0}
+#: Fewer cells than this across a pulse's packet warn (the error in h is then
+#: tens of percent of the grains in h; about 5 % at PULSE_CELLS).
+WARN_CELLS = 5.0
 
 
 def pulse_dx(pulses, v: float, scheme: str, t_end: float) -> float:
@@ -411,16 +414,28 @@ def warn_unresolved(
     pulses, dx, v, scheme, t_end, default_dx, max_cell_updates, stacklevel=4
 ):
     """Warn (:class:`heapflow.ResolutionWarning`) if dx cannot resolve a pulse;
-    ``stacklevel`` points the warning at the user's ``heapflow.solve`` call."""
+    ``stacklevel`` points the warning at the user's ``heapflow.solve`` call.
+
+    It warns where the error is tens of percent: a packet shorter than
+    :data:`WARN_CELLS` cells for the characteristic schemes (measured 0.11 of the
+    grains in h at 5 cells, 0.51 at 2.5), smeared over more than its own length,
+    sqrt(dx v t_end) > v tau, for ``upwind`` and ``muscl``. The dx it names is the
+    default's, :func:`pulse_dx` (about 5 %).
+    """
     need = pulse_dx(pulses, v, scheme, t_end)
-    if dx <= need * (1.0 + 1e-9):
+    tau = min(q.duration for q in pulses)
+    if scheme in PULSE_CELLS:
+        limit = v * tau / WARN_CELLS
+    else:
+        limit = (v * tau) ** 2 / (v * t_end)
+    if dx <= limit * (1.0 + 1e-9):
         return
     p = min(pulses, key=lambda q: q.duration)
     what = f"the default dx = {dx:.3g}" if default_dx else f"dx = {dx!r}"
     why = (
         f" (the largest that fits max_cell_updates = {max_cell_updates:.3g} and "
         f"{MAX_BYTES / 2**30:.0f} GiB; raise max_cell_updates)"
-        if default_dx
+        if default_dx and scheme in PULSE_CELLS
         else ""
     )
     extra = (
@@ -434,8 +449,8 @@ def warn_unresolved(
         f"the inflow pulse at t = {p.start:.6g} lasts {p.duration:.3g} (r0 above "
         f"{p.base:.3g}), a packet {v * p.duration / dx:.3g} cells of {what} long"
         f"{why}: h is first order in dx against the packet's length there (tens "
-        f"of percent at a few cells); dx <= {need:.3g} resolves it with scheme "
-        f"{scheme!r}{extra}",
+        f"of percent at a few cells); dx <= {need:.3g} resolves it to about 5 % "
+        f"with scheme {scheme!r}{extra}",
         ResolutionWarning,
         stacklevel=stacklevel,
     )
@@ -471,7 +486,13 @@ def solve_grid(
     dx : float, optional
         Cell width [L], > 0. Default: the layer width L = (v + v_u) r0 / (v_u
         theta_f) (Eq. e8, with r0 the mean inflow) over 80 ("characteristic") or 40
-        (the others), and at most 1/400 (1/200) of the expected extent of the pile.
+        (the others), and at most 1/400 (1/200) of the expected extent of the pile;
+        with a short pulse in a TableInflow (duration tau,
+        :func:`heapflow.resolution.inflow_pulses`) also at most v tau / 20
+        ("characteristic") or v tau / 16 ("richardson"). A dx that cannot resolve
+        such a pulse (a given one, a default capped by ``max_cell_updates``, or
+        any dx of "upwind" and "muscl", which smear it) warns with
+        :class:`heapflow.ResolutionWarning`.
     scheme : {"characteristic", "richardson", "upwind", "muscl"}
         ``"characteristic"`` (default): r moves exactly one cell per step (dt =
         dx / v) and h follows its uphill characteristic by linear interpolation;
@@ -526,8 +547,10 @@ def solve_grid(
     Returns
     -------
     Solution
-        ``x`` are the cell centres of the final grid; cells added as the grid grew
-        hold r = h = 0 at earlier output times.
+        ``x`` are the cell centres of the final grid, from a few cells left of the
+        furthest foot to the wall; cells the pile had not reached yet hold
+        r = h = 0 at earlier output times. ``stats["cell_updates"]`` counts the
+        cells the steps swept (each step only the part the pile can reach).
 
     Raises
     ------

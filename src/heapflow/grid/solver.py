@@ -883,8 +883,6 @@ def _march_char(
     grid = _Grid(kernels, r, h, dx)
     res = _new_march(stops)
     res.rec_front[0], res.rec_wall[0] = grid.record()
-    if is_out[0]:
-        grid.output(grid.r, grid.h, 0, 0.0, res)
     ts = stops[1:]
     n_steps = np.floor(ts / dt_max * (1.0 + 1e-12)).astype(np.int64)
     rest = ts - n_steps * dt_max
@@ -986,7 +984,8 @@ def _march_gated(
     res = _new_march(stops)
     res.rec_front[0], res.rec_wall[0] = grid.record()
     if is_out[0]:
-        grid.output(grid.r, grid.h, 0, 0.0, res)
+        lo = grid.active()
+        grid.output(grid.r[lo:], grid.h[lo:], lo, 0.0, res)
     poured = 0.0
     # Each stage moves r by at most one cell (the face values are upwind).
     stages = 1 if order == 1 else 2

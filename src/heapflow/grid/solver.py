@@ -858,6 +858,32 @@ def _finish(grid: _Grid, res: _March) -> _March:
     return res
 
 
+def _full_steps(ts: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Full steps of dt before each stop of ``ts`` and the time the last one ends.
+
+    Stop j takes floor((t_j - T_{j-1}) / dt (1 + 1e-12)) steps from T_{j-1}, the
+    end of the last full step before stop j - 1, and ends them at T_{j-1} + dt n:
+    as many steps as fit (a stop within round-off of a step's end counts as on
+    it), each chunk timed from its own start. Vectorised, with the recurrence
+    checked (and taken one stop at a time where a tie makes them differ).
+    """
+    k = np.floor(ts / dt * (1.0 + 1e-12)).astype(np.int64)
+    nf = np.diff(k, prepend=0)
+    t_full = np.cumsum(dt * nf)
+    prev = np.concatenate(([0.0], t_full[:-1]))
+    check = np.floor((ts - prev) / dt * (1.0 + 1e-12)).astype(np.int64)
+    if np.array_equal(check, nf):
+        return nf, t_full
+    nf, t_full = np.zeros(ts.size, dtype=np.int64), np.zeros(ts.size)
+    t_step = 0.0
+    for j, t_next in enumerate(ts):
+        n = max(math.floor((t_next - t_step) / dt * (1.0 + 1e-12)), 0)
+        if n:
+            t_step = float(t_step + dt * n)
+        nf[j], t_full[j] = n, t_step
+    return nf, t_full
+
+
 #: Full characteristic steps whose inflows are computed at once (memory: 8 B each).
 _BLOCK_STEPS = 2**18
 #: Steps taken on one view of the grid: the view reaches this many cells beyond the
@@ -884,13 +910,15 @@ def _march_char(
     res = _new_march(stops)
     res.rec_front[0], res.rec_wall[0] = grid.record()
     ts = stops[1:]
-    n_steps = np.floor(ts / dt_max * (1.0 + 1e-12)).astype(np.int64)
-    rest = ts - n_steps * dt_max
+    nf_all, t_full = _full_steps(ts, dt_max)
+    n_steps = np.cumsum(nf_all)
+    t_prev = np.concatenate(([0.0], t_full[:-1]))
+    rest = ts - t_full
     frac = np.where(rest > 1e-12 * dt_max, v * rest / dx, 0.0)
     k_rest = substeps_array(frac * nu_u, fine=substeps is fine_substeps)
     r_rest = np.zeros(ts.size)
     part = frac > 0.0
-    a, b = n_steps[part] * dt_max, ts[part]
+    a, b = t_full[part], ts[part]
     if half_steps and inflow is not None:
         # Split where the dx/2 run's last full step ends.
         mid = a + 0.5 * dt_max
@@ -923,12 +951,19 @@ def _march_char(
         je = int(np.searchsorted(n_steps, k0 + _BLOCK_STEPS, side="right"))
         je = max(je, j + 1)
         k1 = int(n_steps[je - 1])
-        edges = dt_max * np.arange(k0, k1 + 1)
+        nfb = nf_all[j:je]
+        # Step k of stop i ends at t_prev[i] + k dt_max, as each chunk's own steps.
+        start = np.repeat(t_prev[j:je], nfb)
+        k = np.arange(1, k1 - k0 + 1) - np.repeat(n_steps[j:je] - nfb - k0, nfb)
+        edges = np.concatenate((t_prev[j : j + 1], start + dt_max * k))
         if k1 == k0:
             r_in = np.empty(0)
         elif half_steps and inflow is not None:
+            m = np.arange(1, 2 * (k1 - k0) + 1)
+            m = m - np.repeat(2 * (n_steps[j:je] - nfb - k0), 2 * nfb)
+            halves = np.repeat(t_prev[j:je], 2 * nfb) + 0.5 * dt_max * m
             half = _inflow_means(
-                problem, inflow, dt_max * (k0 + 0.5 * np.arange(2 * (k1 - k0) + 1))
+                problem, inflow, np.concatenate((t_prev[j : j + 1], halves))
             )
             r_in = 0.5 * (half[0::2] + half[1::2])
         else:

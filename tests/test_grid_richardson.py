@@ -208,6 +208,9 @@ def test_callable_inflow_and_saving(tmp_path):
     np.testing.assert_allclose(back.front, c.front)
 
 
+# Random tables include pours of a few cells of this coarse dx, which warn
+# (heapflow.ResolutionWarning, test_grid_resolution.py); the invariants hold anyway.
+@pytest.mark.filterwarnings("ignore::heapflow.ResolutionWarning")
 @settings(max_examples=16, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(pile=piles(), inflow=inflows(), vu=st.sampled_from([0.5, 1.0, 1.0 / 0.3]))
 def test_conservation_positivity(pile, inflow, vu):

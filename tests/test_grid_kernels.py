@@ -324,3 +324,22 @@ def test_the_foot_of_an_empty_state_is_the_wall_exactly():
         z = np.zeros(n)
         assert K.foot_from(z, z, 0, 0.013) == (0.0, n)
         assert R.foot_from(z, z, 0, 0.013) == (0.0, n)
+
+
+def test_full_steps_matches_twin():
+    # The recurrence of the characteristic march's full steps, at ties too (stops
+    # on multiples of dt, where the accumulated step times drift by round-off).
+    for dt, t_end in ((1e-3, 10.0), (0.0075, 18.59), (0.01 / 3, 4.0), (0.37, 0.3)):
+        te = np.linspace(0.0, t_end, 101)
+        ts = np.unique(np.concatenate((te, np.linspace(0.0, t_end, 2001))))[1:]
+        ts = np.concatenate((ts, np.sort(RNG.uniform(t_end, 2 * t_end, 50))))
+        got = []
+        for mod in (K, R):
+            nf, tf = np.empty(ts.size, dtype=np.int64), np.empty(ts.size)
+            mod.full_steps(ts, dt, nf, tf)
+            got.append((nf, tf))
+        np.testing.assert_array_equal(got[0][0], got[1][0])
+        np.testing.assert_array_equal(got[0][1], got[1][1])
+        nf, tf = got[0]
+        assert np.all(nf >= 0) and np.all(ts - tf > -1e-9 * dt)
+        assert np.all(ts - tf < dt * (1 + 1e-9))

@@ -35,6 +35,7 @@ __all__ = [
     "char_step",
     "foot_at",
     "foot_from",
+    "full_steps",
     "gate_erosion",
     "muscl_stage_gated",
     "settle",
@@ -642,3 +643,21 @@ def char_march(
         out_front[o] = xo
         out_lead[o] = io
     return j1, 0, lead, updates
+
+
+@njit(cache=True)
+def full_steps(ts, dt, nf, t_full):
+    """Full steps of ``dt`` [T] before each stop of ``ts``, into ``nf``, and the
+    time the last one ends, into ``t_full`` [T]: stop j takes
+    floor((t_j - T_{j-1}) / dt (1 + 1e-12)) steps from T_{j-1} (a stop within
+    round-off of a step's end counts as on it) and ends them at T_{j-1} + dt n.
+    A recurrence: each chunk is timed from its own start, as the march takes it.
+    """
+    t_step = 0.0
+    for j in range(ts.shape[0]):
+        n = int(np.floor((ts[j] - t_step) / dt * (1.0 + 1e-12)))
+        n = max(n, 0)
+        if n > 0:
+            t_step = t_step + dt * n
+        nf[j] = n
+        t_full[j] = t_step

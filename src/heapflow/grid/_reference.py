@@ -11,6 +11,8 @@ The grid layout is drawn in :mod:`heapflow.grid._kernels`.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ..diagnostics import foot as _foot
@@ -25,6 +27,7 @@ __all__ = [
     "char_step",
     "foot_at",
     "foot_from",
+    "full_steps",
     "gate_erosion",
     "muscl_stage_gated",
     "settle",
@@ -153,6 +156,16 @@ def foot_from(r, h, start, dx) -> tuple[float, int]:
     if not first.size:
         return 0.0, r.size
     return _foot(x, r + h), int(first[0])
+
+
+def full_steps(ts, dt, nf, t_full) -> None:
+    """Twin of :func:`heapflow.grid._kernels.full_steps` (the same loop)."""
+    t_step = 0.0
+    for j, t in enumerate(ts):
+        n = max(math.floor((t - t_step) / dt * (1.0 + 1e-12)), 0)
+        if n:
+            t_step = float(t_step + dt * n)
+        nf[j], t_full[j] = n, t_step
 
 
 def char_march(

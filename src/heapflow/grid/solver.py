@@ -858,32 +858,6 @@ def _finish(grid: _Grid, res: _March) -> _March:
     return res
 
 
-def _full_steps(ts: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
-    """Full steps of dt before each stop of ``ts`` and the time the last one ends.
-
-    Stop j takes floor((t_j - T_{j-1}) / dt (1 + 1e-12)) steps from T_{j-1}, the
-    end of the last full step before stop j - 1, and ends them at T_{j-1} + dt n:
-    as many steps as fit (a stop within round-off of a step's end counts as on
-    it), each chunk timed from its own start. Vectorised, with the recurrence
-    checked (and taken one stop at a time where a tie makes them differ).
-    """
-    k = np.floor(ts / dt * (1.0 + 1e-12)).astype(np.int64)
-    nf = np.diff(k, prepend=0)
-    t_full = np.cumsum(dt * nf)
-    prev = np.concatenate(([0.0], t_full[:-1]))
-    check = np.floor((ts - prev) / dt * (1.0 + 1e-12)).astype(np.int64)
-    if np.array_equal(check, nf):
-        return nf, t_full
-    nf, t_full = np.zeros(ts.size, dtype=np.int64), np.zeros(ts.size)
-    t_step = 0.0
-    for j, t_next in enumerate(ts):
-        n = max(math.floor((t_next - t_step) / dt * (1.0 + 1e-12)), 0)
-        if n:
-            t_step = float(t_step + dt * n)
-        nf[j], t_full[j] = n, t_step
-    return nf, t_full
-
-
 #: Full characteristic steps whose inflows are computed at once (memory: 8 B each).
 _BLOCK_STEPS = 2**18
 #: Steps taken on one view of the grid: the view reaches this many cells beyond the
@@ -910,7 +884,8 @@ def _march_char(
     res = _new_march(stops)
     res.rec_front[0], res.rec_wall[0] = grid.record()
     ts = stops[1:]
-    nf_all, t_full = _full_steps(ts, dt_max)
+    nf_all, t_full = np.empty(ts.size, dtype=np.int64), np.empty(ts.size)
+    kernels.full_steps(ts, dt_max, nf_all, t_full)
     n_steps = np.cumsum(nf_all)
     t_prev = np.concatenate(([0.0], t_full[:-1]))
     rest = ts - t_full

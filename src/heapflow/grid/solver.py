@@ -370,9 +370,8 @@ def _domain_length(problem, t_end, poured_total, extent0) -> float:
 
 # ----------------------------------------------------------------------- pulses
 #: Cells across the shortest inflow pulse (v tau / dx) at the default dx, per
-#: scheme (richardson: on its output grid, its fine run has twice as many).
-#: Measured on TableInflow(t=(0, .1, .1001, .1002, 5), r0=(0, 0, 1, 0, 0)):
-#: docs/method.md, "Short inflow pulses".
+#: scheme (richardson: on its output grid, its fine run has twice as many); set
+#: from the measurements in docs/method.md, "Short inflow pulses".
 PULSE_CELLS = {"characteristic": 20.0, "richardson": 16.0}
 #: Fewer cells than this across a pulse's packet warn (the error in h is then
 #: tens of percent of the grains in h; about 5 % at PULSE_CELLS).
@@ -416,11 +415,11 @@ def warn_unresolved(
     """Warn (:class:`heapflow.ResolutionWarning`) if dx cannot resolve a pulse;
     ``stacklevel`` points the warning at the user's ``heapflow.solve`` call.
 
-    It warns where the error is tens of percent: a packet shorter than
-    :data:`WARN_CELLS` cells for the characteristic schemes (measured 0.11 of the
-    grains in h at 5 cells, 0.51 at 2.5), smeared over more than its own length,
+    It warns where the error is tens of percent (``docs/method.md``, "Short
+    inflow pulses"): a packet shorter than :data:`WARN_CELLS` cells for the
+    characteristic schemes, smeared over more than its own length,
     sqrt(dx v t_end) > v tau, for ``upwind`` and ``muscl``. The dx it names is the
-    default's, :func:`pulse_dx` (about 5 %).
+    default's, :func:`pulse_dx`.
     """
     need = pulse_dx(pulses, v, scheme, t_end)
     tau = min(q.duration for q in pulses)

@@ -114,3 +114,12 @@ def test_the_front_of_an_empty_bed_is_exactly_the_wall(scheme, r0):
     assert sol.stats["record_front"][0] == 0.0
     if r0 == 0.0:
         assert np.all(sol.front == 0.0)
+
+
+def test_a_default_capped_by_the_work_ceiling_warns():
+    # The dx that resolves the pulse would need more than max_cell_updates: the
+    # default is the finest dx that fits, and it says so.
+    p = hf.Problem(inflow=PULSE)
+    with pytest.warns(hf.ResolutionWarning, match="the largest that fits"):
+        sol = hf.solve(p, 0.12, max_cell_updates=1e7)
+    assert sol.options["dx"] > 2e-4 / 5

@@ -80,3 +80,41 @@ def test_paper_bad_format_leaves_nothing(tmp_path, capsys):
     assert main(["paper", "--out", str(out), "--format", "png,gif"]) == 2
     assert len(capsys.readouterr().err.strip().splitlines()) == 1
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("signame", ["SIGINT", "SIGTERM"])
+def test_paper_signal_in_the_first_movie_frame_exits_cleanly(
+    tmp_path, monkeypatch, capsys, signame
+):
+    """Ctrl-C or SIGTERM while the first movie frame was drawn: an IndexError
+    traceback and exit code 1 (Matplotlib's writer hid the interrupt). Now exit
+    code 130 or 143, one line, nothing left behind."""
+    import os
+    import signal
+
+    from heapflow.figures import movies, paper, report
+
+    # Straight to the movies: no figures, no solver runs.
+    monkeypatch.setattr(paper, "FIGURES", {})
+    monkeypatch.setattr(
+        report, "available_methods", lambda: {"exact": False, "grid": False}
+    )
+    monkeypatch.setattr(movies, "movie_suffix", lambda: ".gif")
+    real = movies.MovieFrames.frame
+    calls = []
+
+    def killed(self, i):
+        calls.append(i)
+        os.kill(os.getpid(), getattr(signal, signame))
+        return real(self, i)  # pragma: no cover - the signal arrives first
+
+    monkeypatch.setattr(movies.MovieFrames, "frame", killed)
+    before = signal.getsignal(signal.SIGTERM)
+    code = main(["paper", "--out", str(tmp_path / "p"), "--no-progress"])
+    err = capsys.readouterr().err
+    assert code == 128 + getattr(signal, signame)
+    assert calls == [0]
+    assert "Traceback" not in err and len(err.strip().splitlines()) == 1
+    assert ("interrupted" if signame == "SIGINT" else "terminated") in err
+    assert list(tmp_path.iterdir()) == []
+    assert signal.getsignal(signal.SIGTERM) == before

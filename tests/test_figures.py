@@ -437,3 +437,157 @@ def test_paper_formats_given_twice_are_written_once(tmp_path):
     html = (out / "report.html").read_text(encoding="utf-8")
     assert html.count("href='fig1.png'") == 1
     assert sorted(p.name for p in out.glob("fig1.*")) == ["fig1.png"]
+
+
+# --------------------------------------------------------------------- movies
+
+
+def _case_ii():
+    cp = exact.critical_pile(PAPER.material, PAPER.r0, PAPER.d)
+    return cp, cp.event_time("t5-")
+
+
+def test_a_movie_frame_is_the_full_drawing_of_its_instant():
+    """A frame (moving artists drawn alone, the static layer laid over them) shows
+    what a full redraw of the figure at that instant shows."""
+    from heapflow.figures.movies import MovieFrames
+
+    cp, t_max = _case_ii()
+    frames = MovieFrames(cp, t_max, title="case (ii)", n_frames=12)
+    assert frames.size[0] >= 800  # legible: the first-user review
+    for i in (0, 7, 11):
+        frame = frames.frame(i).astype(int)
+        fig = frames.figure
+        for artist in fig.findobj():
+            artist.set_animated(False)
+        fig.canvas.draw()
+        full = np.asarray(fig.canvas.buffer_rgba()).astype(int)
+        # The background patches are hidden: the full drawing over white.
+        alpha = full[..., 3:] / 255.0
+        full = full[..., :3] * alpha + 255.0 * (1.0 - alpha)
+        diff = np.abs(frame - full).max(axis=2)
+        # The cursor lies under the event ticks in a frame, over them in a full
+        # drawing: a few pixels differ, no more.
+        assert np.mean(diff > 8) < 1e-3, i
+        for artist in frames._moving:
+            artist.set_animated(True)
+
+
+def test_movie_gif_shows_the_front_moving(tmp_path):
+    from PIL import Image
+
+    from heapflow.figures.movies import write_movie
+
+    # Case (i) only deposits: h grows everywhere, and with it the sand-coloured area.
+    ci = exact.empty_constant(PAPER.material, PAPER.r0)
+    path = write_movie(ci, ci.event_time(7), tmp_path / "m.gif", n_frames=6, fps=4)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["m.gif"]
+    with Image.open(path) as im:
+        assert im.n_frames == 6 and im.size[0] >= 800
+        assert im.info["duration"] == 250
+        sand = []
+        for k in range(6):
+            im.seek(k)
+            rgb = np.asarray(im.convert("RGB")).astype(int)
+            fill = np.array([0xE7, 0xD7, 0xA8])
+            sand.append(int(np.sum(np.abs(rgb - fill).max(axis=2) <= 6)))
+    assert sand == sorted(sand) and sand[0] < sand[-1]
+
+
+def _fake_ffmpeg(tmp_path, monkeypatch, body: str) -> None:
+    import os
+    import sys
+
+    bin_dir = tmp_path / "bin"
+    bin_dir.mkdir()
+    exe = bin_dir / "ffmpeg"
+    exe.write_text(f"#!{sys.executable}\nimport sys\n{body}\n")
+    exe.chmod(0o755)
+    monkeypatch.setenv("PATH", f"{bin_dir}{os.pathsep}{os.environ['PATH']}")
+
+
+def test_movie_mp4_pipes_every_frame_to_ffmpeg(tmp_path, monkeypatch):
+    from heapflow.figures.movies import movie_suffix, write_movie
+
+    # A stand-in ffmpeg: writes its arguments and the raw frames it was sent.
+    _fake_ffmpeg(
+        tmp_path,
+        monkeypatch,
+        "data = sys.stdin.buffer.read()\n"
+        "open(sys.argv[-1], 'wb').write(data)\n"
+        "open(sys.argv[-1] + '.args', 'w').write(' '.join(sys.argv[1:]))",
+    )
+    assert movie_suffix() == ".mp4"
+    cp, t_max = _case_ii()
+    out = tmp_path / "out"
+    out.mkdir()
+    path = write_movie(cp, t_max, out / "m.mp4", n_frames=3)
+    args = next(out.glob("*.args")).read_text().split()
+    width, height = (int(n) for n in args[args.index("-s") + 1].split("x"))
+    assert width >= 800
+    assert path.stat().st_size == 3 * width * height * 3  # rgb24, three frames
+    assert "rgb24" in args and args[args.index("-framerate") + 1] == "8"
+
+
+def test_movie_a_failing_ffmpeg_is_an_os_error_and_leaves_nothing(
+    tmp_path, monkeypatch
+):
+    from heapflow.figures.movies import write_movie
+
+    _fake_ffmpeg(
+        tmp_path,
+        monkeypatch,
+        "sys.stderr.write('Unknown encoder h264\\n'); sys.exit(1)",
+    )
+    out = tmp_path / "out"
+    out.mkdir()
+    cp, t_max = _case_ii()
+    with pytest.raises(OSError, match=r"ffmpeg failed.*Unknown encoder h264"):
+        write_movie(cp, t_max, out / "m.mp4", n_frames=30)
+    assert list(out.iterdir()) == []
+
+
+@pytest.mark.parametrize("signame", ["SIGINT", "SIGTERM"])
+def test_movie_interrupted_in_its_first_frame_raises_the_interrupt(
+    tmp_path, monkeypatch, signame
+):
+    """A signal while the first frame was drawn gave Matplotlib's IndexError (its
+    writer's finish() on no frames), which hid the interrupt."""
+    import os
+    import signal
+
+    from heapflow.figures import movies
+
+    class Terminated(BaseException):
+        """What the CLI turns SIGTERM into."""
+
+    def terminated(signum, frame):
+        raise Terminated
+
+    real = movies.MovieFrames.frame
+    calls = []
+
+    def killed(self, i):
+        calls.append(i)
+        os.kill(os.getpid(), getattr(signal, signame))
+        return real(self, i)  # pragma: no cover - the signal arrives first
+
+    monkeypatch.setattr(movies.MovieFrames, "frame", killed)
+    cp, t_max = _case_ii()
+    old = signal.signal(signal.SIGTERM, terminated)
+    try:
+        expected = KeyboardInterrupt if signame == "SIGINT" else Terminated
+        with pytest.raises(expected):
+            movies.write_movie(cp, t_max, tmp_path / "m.gif", n_frames=4)
+    finally:
+        signal.signal(signal.SIGTERM, old)
+    assert calls == [0]
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_movie_bad_frame_count_is_one_line():
+    from heapflow.figures.movies import write_movie
+
+    cp, t_max = _case_ii()
+    with pytest.raises(ValueError, match=r"n_frames = 0; allowed: an integer >= 1"):
+        write_movie(cp, t_max, "never.gif", n_frames=0)

@@ -17,6 +17,8 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
+import numpy as np
+
 from .. import exact
 from .data import PAPER, PaperParams
 
@@ -264,13 +266,7 @@ def write_paper(
                 if case in grid_runs
                 else make(params)
             )
-            files = []
-            for fmt in formats:
-                name = f"fig{n}.{fmt}"
-                fig.savefig(tmp / name, dpi=200 if fmt == "png" else None)
-                files.append(name)
-            buf = io.BytesIO()
-            fig.savefig(buf, format="png", dpi=130)
+            files, png = _save_figure(fig, tmp, f"fig{n}", formats)
             title, caption = CAPTIONS[n]
             if case in grid_runs:
                 caption += " " + GRID_NOTE
@@ -279,7 +275,7 @@ def write_paper(
                     "n": n,
                     "title": title,
                     "caption": caption,
-                    "png": buf.getvalue(),
+                    "png": png,
                     "files": files,
                 }
             )
@@ -333,6 +329,55 @@ def write_paper(
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     return out
+
+
+#: Resolution of the PNG files [dpi], and of the copy embedded in report.html.
+PNG_DPI = 200
+REPORT_DPI = 130
+
+
+def _save_figure(fig, tmp: Path, stem: str, formats) -> tuple[list[str], bytes]:
+    """Write ``fig`` as ``stem.<format>`` for each format into ``tmp``.
+
+    The figure is laid out and drawn once, at :data:`PNG_DPI`: the PNG file is that
+    drawing, the report's PNG is it scaled to :data:`REPORT_DPI`, and the vector
+    formats reuse its layout instead of laying the figure out again.
+
+    Returns
+    -------
+    files : list of str
+        The names written.
+    png : bytes
+        The PNG for ``report.html``.
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.image import imsave
+    from PIL import Image
+
+    canvas = FigureCanvasAgg(fig)
+    fig.set_dpi(PNG_DPI)
+    canvas.draw()
+    fig.set_layout_engine("none")
+    rgba = np.asarray(canvas.buffer_rgba())
+    files = []
+    for fmt in formats:
+        name = f"{stem}.{fmt}"
+        if fmt == "png":
+            imsave(tmp / name, rgba, format="png", dpi=PNG_DPI)
+        else:
+            fig.savefig(tmp / name, format=fmt)
+        files.append(name)
+    # The figure is opaque: RGB, scaled down, then on 256 colours (line art loses
+    # nothing visible and the page is a third of the size).
+    image = Image.fromarray(rgba).convert("RGB")
+    scale = REPORT_DPI / PNG_DPI
+    size = (round(image.width * scale), round(image.height * scale))
+    small = image.resize(size, Image.Resampling.LANCZOS).quantize(
+        256, method=Image.Quantize.FASTOCTREE, dither=Image.Dither.NONE
+    )
+    buf = io.BytesIO()
+    small.save(buf, format="png")
+    return files, buf.getvalue()
 
 
 def _measure_solvers(params, methods, bar):

@@ -72,6 +72,7 @@ class MovieFrames:
     ) -> None:
         from matplotlib.backends.backend_agg import FigureCanvasAgg
         from matplotlib.patches import Polygon
+        from matplotlib.transforms import IdentityTransform, blended_transform_factory
 
         src = as_source(obj)
         self.times = np.linspace(t_max / n_frames, t_max, n_frames)
@@ -95,17 +96,14 @@ class MovieFrames:
             (self._line_r,) = ax.plot(
                 [], [], color=S.C_R, ls="--", lw=1.4, label="rolling $r$"
             )
-            # The time stamp "t = 1.234   (after t_3)": the number as plain text
-            # (a new string each frame), each part placed after the one before.
-            t_is = ax.text(0.7, 0.95, "$t =$", transform=ax.transAxes, va="top")
-            self._stamp = ax.annotate(
-                "", (1.0, 0.0), xycoords=t_is, xytext=(2, 0),
-                textcoords="offset points", va="bottom",
-            )  # fmt: skip
-            self._after = ax.annotate(
-                "", (1.0, 0.0), xycoords=self._stamp, xytext=(8, 0),
-                textcoords="offset points", va="bottom",
-            )  # fmt: skip
+            # The time stamp "t = 1.234   (after t_3)": "t =" is static, the number
+            # plain text (a new string each frame; mathtext would be parsed anew
+            # each time), placed after it once the layout is done.
+            t_is = ax.text(0.7, 0.9, "$t =$", transform=ax.transAxes, va="baseline")
+            # x in pixels (set after the layout), y on the baseline of "t =".
+            line = blended_transform_factory(IdentityTransform(), ax.transAxes)
+            self._stamp = ax.text(0.0, 0.9, "", transform=line, va="baseline")
+            self._after = ax.text(0.0, 0.9, "", transform=line, va="baseline")
             ax.set_xlim(x_lo, 0.0)
             ax.set_ylim(0.0, y_hi)
             ax.set_xlabel("position $x$ [L]  (wall at $x = 0$)")
@@ -145,35 +143,28 @@ class MovieFrames:
             # layer on a transparent background, to lay over each frame.
             fig.get_layout_engine().execute(fig)
             fig.set_layout_engine("none")
-            _stagger(names, self._canvas.get_renderer(), bar.bbox.x1)
+            renderer = self._canvas.get_renderer()
+            _stagger(names, renderer, bar.bbox.x1)
+            points = renderer.points_to_pixels(1.0)
+            self._stamp.set_x(t_is.get_window_extent(renderer).x1 + 0.5 * points)
+            self._stamp.set_text(max((f"{t:.3f}" for t in self.times), key=len))
+            self._after.set_x(self._stamp.get_window_extent(renderer).x1 + 8 * points)
+            # A white page for the moving artists to be drawn on.
+            renderer.clear()
+            fig.patch.draw(renderer)
+            self._white = self._canvas.copy_from_bbox(fig.bbox)
             for patch in (fig.patch, ax.patch, bar.patch):
                 patch.set_visible(False)
             self._canvas.draw()
             over = np.asarray(self._canvas.buffer_rgba(), dtype=np.float32)
         self.figure = fig
-        height, width = over.shape[:2]
-        self.size = (width, height)
-        alpha = over[..., 3:] / 255.0
-        # The static layer over white, and the slices of the two axes (a pixel
-        # more on each side) where the moving artists are drawn.
-        self._static = np.rint(over[..., :3] + 255.0 * (1.0 - alpha)).astype(np.uint8)
+        self.size = (over.shape[1], over.shape[0])
         # Where the static layer is not transparent: its premultiplied colour and
         # 1 - its alpha there.
-        self._boxes = []
-        for a in (ax, bar):
-            b = a.bbox
-            rows = slice(max(int(height - b.y1) - 2, 0), int(height - b.y0) + 2)
-            cols = slice(max(int(b.x0) - 2, 0), int(b.x1) + 2)
-            shown = np.nonzero(alpha[rows, cols, 0] > 0.0)
-            self._boxes.append(
-                (
-                    rows,
-                    cols,
-                    shown,
-                    over[rows, cols][shown][:, :3] * alpha[rows, cols][shown],
-                    1.0 - alpha[rows, cols][shown],
-                )
-            )
+        alpha = over[..., 3] / 255.0
+        self._shown = np.nonzero(alpha > 0.0)
+        self._over = over[self._shown][:, :3] * alpha[self._shown][:, None]
+        self._clear = 1.0 - alpha[self._shown][:, None]
 
     def __len__(self) -> int:
         return len(self.times)
@@ -189,20 +180,14 @@ class MovieFrames:
         self._after.set_text(f"(after {_event_name(last[-1])})" if last else "")
         self._cursor.set_xdata([t, t])
         renderer = self._canvas.get_renderer()
-        renderer.clear()
+        self._canvas.restore_region(self._white)
         with S.style():
             for artist in self._moving:
                 artist.draw(renderer)
-        moving = np.asarray(renderer.buffer_rgba())
-        out = self._static.copy()
-        for rows, cols, shown, over, clear in self._boxes:
-            # The moving artists over white, then the static layer over them
-            # (RGBA "over" compositing; Agg's buffer is not premultiplied).
-            rgba = moving[rows, cols]
-            alpha = rgba[..., 3:].astype(np.uint16)
-            below = 255 - (alpha * (255 - rgba[..., :3]) + 127) // 255
-            below[shown] = np.rint(over + clear * below[shown])
-            out[rows, cols] = below
+        out = np.array(np.asarray(renderer.buffer_rgba())[..., :3])
+        # The static layer over the moving artists (RGBA "over" compositing; Agg's
+        # buffer is not premultiplied), only where it is not transparent.
+        out[self._shown] = np.rint(self._over + self._clear * out[self._shown])
         return out
 
     def __iter__(self) -> Iterator[np.ndarray]:

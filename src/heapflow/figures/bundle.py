@@ -404,7 +404,9 @@ def _measure_solvers(params, methods, bar):
             )
     if methods.get("exact"):
         bar.set_postfix_str("exact solver")
-        runs = run_cases(params, "exact")
+        # The exact numbers are read off the dense output and the events: two
+        # output times on two nodes are enough.
+        runs = run_cases(params, "exact", n_eval=2, nx=2)
         measured["exact"] = measure_runs(runs, params)
         bar.update()
     if methods.get("grid"):

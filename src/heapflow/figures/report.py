@@ -178,6 +178,7 @@ def run_cases(
     params: PaperParams = PAPER,
     method: str = "exact",
     extra_times: Mapping[str, np.ndarray] | None = None,
+    n_eval: int = 401,
     **options,
 ):
     """Run ``method`` on the three cases of :func:`paper_problems`.
@@ -187,8 +188,13 @@ def run_cases(
     params : PaperParams
     method : {"exact", "grid"}
     extra_times : mapping of case to array, optional
-        Output times [T] to include besides 401 equally spaced ones (the panel
-        instants of the figures that draw the run).
+        Output times [T] to include besides the ``n_eval`` equally spaced ones (the
+        panel instants of the figures that draw the run).
+    n_eval : int
+        Number of equally spaced output times from 0 to the end of each run (>= 2).
+        The exact numbers of :func:`measure_runs` need only 2 (they are read off
+        the dense output and the events); the grid numbers are read off the
+        output arrays.
     **options
         Solver options (for "grid": ``dx``, ``scheme``, ...).
 
@@ -201,7 +207,7 @@ def run_cases(
     extra_times = extra_times or {}
     out = {}
     for case, (problem, t_end) in paper_problems(params).items():
-        t_eval = np.linspace(0.0, t_end, 401)
+        t_eval = np.linspace(0.0, t_end, n_eval)
         more = np.asarray(extra_times.get(case, ()), dtype=float)
         t_eval = np.unique(
             np.concatenate((t_eval, more[(more >= 0) & (more <= t_end)]))
@@ -241,7 +247,11 @@ def measure_runs(
 
     def run_linear(v0):
         problem = Problem(material=mat, inflow=LinearInflow(v0=v0), initial=EmptyBed())
-        kw = {"nx": 2} if method == "exact" else options
+        # Only the profiles at the end are used: no x grid for the exact solver,
+        # and no fine record of the foot (for event detection) for the grid one.
+        # The characteristic march (the default scheme) takes the same full steps
+        # whatever the record times.
+        kw = {"nx": 2} if method == "exact" else {**options, "n_record": 3}
         return solve(problem, 1.0, method=method, t_eval=[0.5, 1.0], **kw)
 
     out: dict[str, pn.Number] = {}

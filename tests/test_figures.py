@@ -591,3 +591,33 @@ def test_movie_bad_frame_count_is_one_line():
     cp, t_max = _case_ii()
     with pytest.raises(ValueError, match=r"n_frames = 0; allowed: an integer >= 1"):
         write_movie(cp, t_max, "never.gif", n_frames=0)
+
+
+def test_paper_report_shows_each_figure_file_at_130_dpi(tmp_path):
+    """The figure is drawn once: the report's image is the 200-dpi PNG file scaled
+    to 130 dpi, the same picture."""
+    import base64
+    import re
+
+    from PIL import Image
+
+    from heapflow.figures.bundle import write_paper
+
+    out = write_paper(
+        tmp_path / "p", ["png"], progress=False, solvers=False, movies=False
+    )
+    html = (out / "report.html").read_text(encoding="utf-8")
+    embedded = re.findall(r"data:image/png;base64,([A-Za-z0-9+/=]+)", html)
+    assert len(embedded) == len(FIGURES)
+    for n, data in zip(sorted(FIGURES), embedded, strict=True):
+        fig = FIGURES[n]()
+        width, height = fig.get_size_inches()
+        with Image.open(out / f"fig{n}.png") as im:
+            assert im.size == (round(200 * width), round(200 * height))
+            big = im.convert("RGB")
+        with Image.open(io.BytesIO(base64.b64decode(data))) as im:
+            assert im.size == (round(130 * width), round(130 * height))
+            small = np.asarray(im.convert("RGB"), dtype=float)
+        scaled = np.asarray(big.resize(im.size, Image.Resampling.LANCZOS), dtype=float)
+        # Only the 256 colours differ: by about 0.1 of 255 on average.
+        assert np.mean(np.abs(small - scaled)) < 1.0, n

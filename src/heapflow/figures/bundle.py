@@ -367,13 +367,14 @@ def _save_figure(fig, tmp: Path, stem: str, formats) -> tuple[list[str], bytes]:
         else:
             fig.savefig(tmp / name, format=fmt)
         files.append(name)
-    # The figure is opaque: RGB, scaled down, then on 256 colours (line art loses
-    # nothing visible and the page is a third of the size).
+    # The figure is opaque: RGB, scaled down, then on 256 colours by median cut
+    # (it keeps white white; line art loses nothing visible and the page is about
+    # half the size).
     image = Image.fromarray(rgba).convert("RGB")
     scale = REPORT_DPI / PNG_DPI
     size = (round(image.width * scale), round(image.height * scale))
     small = image.resize(size, Image.Resampling.LANCZOS).quantize(
-        256, method=Image.Quantize.FASTOCTREE, dither=Image.Dither.NONE
+        256, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE
     )
     buf = io.BytesIO()
     small.save(buf, format="png")

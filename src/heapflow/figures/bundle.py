@@ -286,22 +286,24 @@ def write_paper(
             ci = exact.empty_constant(mat, params.r0)
             cp = exact.critical_pile(mat, params.r0, params.d)
             suffix = movie_suffix()
-            for name, cf, t_max, cap in (
+            for name, cf, t_max, cap, title in (
                 (
                     f"movie_case_i{suffix}",
                     ci,
                     float(ci.event_time(7)),
                     "case (i), r and h from an empty bed up to t7",
+                    "Case (i): $r$ and $h$ from an empty bed, up to $t_7$",
                 ),
                 (
                     f"movie_case_ii{suffix}",
                     cp,
                     cp.event_time("t5-"),
                     "case (ii), r and h from a critical pile up to t5-",
+                    "Case (ii): $r$ and $h$ from a critical pile, up to $t_5^-$",
                 ),
             ):
                 bar.set_postfix_str(name)
-                write_movie(cf, t_max, tmp / name, title=cap)
+                write_movie(cf, t_max, tmp / name, title=title)
                 movie_list.append((name, cap + "; the event times are marked below"))
                 bar.update()
         bar.set_postfix_str("report")

@@ -17,6 +17,8 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
+import numpy as np
+
 from .. import exact
 from ..outputs import MARKER, check_out_dir, lock_out_dir, replace_dir
 from .data import PAPER, PaperParams
@@ -200,13 +202,7 @@ def _write_paper(
                 if case in grid_runs
                 else make(params)
             )
-            files = []
-            for fmt in formats:
-                name = f"fig{n}.{fmt}"
-                fig.savefig(tmp / name, dpi=200 if fmt == "png" else None)
-                files.append(name)
-            buf = io.BytesIO()
-            fig.savefig(buf, format="png", dpi=130)
+            files, png = _save_figure(fig, tmp, f"fig{n}", formats)
             title, caption = CAPTIONS[n]
             if case in grid_runs:
                 caption += " " + GRID_NOTE
@@ -215,7 +211,7 @@ def _write_paper(
                     "n": n,
                     "title": title,
                     "caption": caption,
-                    "png": buf.getvalue(),
+                    "png": png,
                     "files": files,
                 }
             )
@@ -226,22 +222,24 @@ def _write_paper(
             ci = exact.empty_constant(mat, params.r0)
             cp = exact.critical_pile(mat, params.r0, params.d)
             suffix = movie_suffix()
-            for name, cf, t_max, cap in (
+            for name, cf, t_max, cap, title in (
                 (
                     f"movie_case_i{suffix}",
                     ci,
                     float(ci.event_time(7)),
                     "case (i), r and h from an empty bed up to t7",
+                    "Case (i): $r$ and $h$ from an empty bed, up to $t_7$",
                 ),
                 (
                     f"movie_case_ii{suffix}",
                     cp,
                     cp.event_time("t5-"),
                     "case (ii), r and h from a critical pile up to t5-",
+                    "Case (ii): $r$ and $h$ from a critical pile, up to $t_5^-$",
                 ),
             ):
                 bar.set_postfix_str(name)
-                write_movie(cf, t_max, tmp / name, title=cap)
+                write_movie(cf, t_max, tmp / name, title=title)
                 movie_list.append((name, cap + "; the event times are marked below"))
                 bar.update()
         bar.set_postfix_str("report")
@@ -270,6 +268,56 @@ def _write_paper(
         raise
 
 
+#: Resolution of the PNG files [dpi], and of the copy embedded in report.html.
+PNG_DPI = 200
+REPORT_DPI = 130
+
+
+def _save_figure(fig, tmp: Path, stem: str, formats) -> tuple[list[str], bytes]:
+    """Write ``fig`` as ``stem.<format>`` for each format into ``tmp``.
+
+    The figure is laid out and drawn once, at :data:`PNG_DPI`: the PNG file is that
+    drawing, the report's PNG is it scaled to :data:`REPORT_DPI`, and the vector
+    formats reuse its layout instead of laying the figure out again.
+
+    Returns
+    -------
+    files : list of str
+        The names written.
+    png : bytes
+        The PNG for ``report.html``.
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.image import imsave
+    from PIL import Image
+
+    canvas = FigureCanvasAgg(fig)
+    fig.set_dpi(PNG_DPI)
+    canvas.draw()
+    fig.set_layout_engine("none")
+    rgba = np.asarray(canvas.buffer_rgba())
+    files = []
+    for fmt in formats:
+        name = f"{stem}.{fmt}"
+        if fmt == "png":
+            imsave(tmp / name, rgba, format="png", dpi=PNG_DPI)
+        else:
+            fig.savefig(tmp / name, format=fmt)
+        files.append(name)
+    # The figure is opaque: RGB, scaled down, then on 256 colours by median cut
+    # (it keeps white white; line art loses nothing visible and the page is about
+    # half the size).
+    image = Image.fromarray(rgba).convert("RGB")
+    scale = REPORT_DPI / PNG_DPI
+    size = (round(image.width * scale), round(image.height * scale))
+    small = image.resize(size, Image.Resampling.LANCZOS).quantize(
+        256, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE
+    )
+    buf = io.BytesIO()
+    small.save(buf, format="png")
+    return files, buf.getvalue()
+
+
 def _measure_solvers(params, methods, bar):
     """Run each available solver on the paper's cases and measure every row.
 
@@ -294,7 +342,9 @@ def _measure_solvers(params, methods, bar):
             )
     if methods.get("exact"):
         bar.set_postfix_str("exact solver")
-        runs = run_cases(params, "exact")
+        # The exact numbers are read off the dense output and the events: two
+        # output times on two nodes are enough.
+        runs = run_cases(params, "exact", n_eval=2, nx=2)
         measured["exact"] = measure_runs(runs, params)
         bar.update()
     if methods.get("grid"):

@@ -459,6 +459,7 @@ class ExactRun(EdgeRules, StateView):
                 + [(xl, hl)]
             )
             static = Static(tuple(p[0] for p in pts), tuple(p[1] for p in pts))
+        pins = tuple(min(reg.lower.x(t), 0.0) for reg in regions)
         for reg in regions:
             for e in (reg.lower, reg.upper):
                 piece = e.frozen(t) if e is not None else None
@@ -467,7 +468,7 @@ class ExactRun(EdgeRules, StateView):
                     if xb > 0.0:
                         hb = ha + (hb - ha) * (0.0 - xa) / (xb - xa)
                         xb = 0.0
-                    static = static.with_piece(xa, ha, xb, hb, merge=True)
+                    static = static.with_piece(xa, ha, xb, hb, merge=True, keep=pins)
         for reg in regions:
             xl = min(reg.lower.x(t), 0.0)
             xu = 0.0 if reg.upper is None else reg.upper.x(t)
@@ -691,7 +692,14 @@ class ExactRun(EdgeRules, StateView):
         return True
 
     def _drained(self, w, t) -> bool:
-        """True if r is zero (to round-off) everywhere in the region."""
+        """True if r is zero (to round-off) everywhere in the region.
+
+        Zero relative to the region's own q, or, for a sliver (narrower than 1e-9 of
+        the pile), relative to the problem's scale: a region whose tail is about to
+        catch its lower edge at the foot of the pile, where h, hence q, is itself
+        near zero (the tail rule then met r_x > 0 at r ~ 1e-15 and refused it as a
+        flat r = 0 stretch).
+        """
         lo, segs, nodes, up = w
         xs = [lo.x(t)] + [n.x(t) for n in nodes] + [up.x(t)]
         vals = [self._r_at(segs[0], xs[0], t)]
@@ -700,7 +708,13 @@ class ExactRun(EdgeRules, StateView):
         scale = (
             max(abs(sg.q.at(x, t)) for sg, x in zip(segs, xs, strict=False)) + 1e-300
         )
-        return max(vals) <= 1e-10 * scale
+        if max(vals) <= 1e-10 * scale:
+            return True
+        width = max(xs[-1] - xs[0], 0.0)
+        return (
+            max(abs(v) for v in vals) <= 1e-12 * self.scale_v
+            and width <= 1e-9 * self.scale_x
+        )
 
     def _freeze_region(self, static: Static, w, t) -> Static:
         """Write the static h of a region that stops rolling into the static pile."""

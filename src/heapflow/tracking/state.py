@@ -175,7 +175,13 @@ class Static:
         return (hs[i] - hs[i - 1]) / (xs[i] - xs[i - 1])
 
     def with_piece(
-        self, xa: float, ha: float, xb: float, hb: float, merge: bool = False
+        self,
+        xa: float,
+        ha: float,
+        xb: float,
+        hb: float,
+        merge: bool = False,
+        keep: tuple[float, ...] = (),
     ) -> Static:
         """The profile with the straight piece (xa, ha)-(xb, hb) written in.
 
@@ -186,11 +192,20 @@ class Static:
         (its speed re-solved from a slope that round-off makes differ by ~1e-8, so a
         new h break each time, which reached the wall as one more event, which left
         one more node): the events multiplied without end.
+
+        ``keep``: positions whose nodes are never merged away, the nodes that pin the
+        pile just ahead of a lower edge. The neighbour the merge compares with may be
+        a stale node under that edge's region; dropping the pin then made the pile
+        ahead of the edge an interpolation to whatever node lay beyond the region
+        (seen where one region's lower edge reached the point a tail below it had
+        just left: the edge was rebuilt 7e-4 too high and r < 0 stopped the run).
         """
-        keep = [(x, h) for x, h in zip(self.x, self.h, strict=True) if x < xa or x > xb]
-        pts = sorted([*keep, (xa, ha), (xb, hb)])
+        out = [(x, h) for x, h in zip(self.x, self.h, strict=True) if x < xa or x > xb]
+        pts = sorted([*out, (xa, ha), (xb, hb)])
         if merge:
             for xm in (xa, xb):
+                if xm in keep:
+                    continue
                 i = next((j for j, p in enumerate(pts) if p[0] == xm), None)
                 if i is None or i == 0 or i == len(pts) - 1:
                     continue

@@ -1,0 +1,121 @@
+"""The exact solver's last refusals: the cases that once stopped it, now run through.
+
+D1 of the physics review (``/work/shared/reviews/physics.md``): a random pile with a
+layer rolling at t = 0 under a short inflow pulse stopped at t = 0.93329 with
+"internal inconsistency (r < 0)", and its inputs rounded to 4 digits (and 40% of
+the cases near it) stopped at t = 0.5123 with "a flat r = 0 stretch".
+"""
+
+import numpy as np
+import pytest
+
+import heapflow as hf
+from heapflow.tracking import run_exact
+from heapflow.tracking.state import Static
+
+UNSUPPORTED = ("does not support", "not supported")
+
+
+def _d1(jitter=None):
+    """The review's D1 problem; ``jitter(values)`` perturbs each input array."""
+    j = jitter or (lambda a: tuple(float(v) for v in a))
+    x = np.sort(j((
+        -0.596801280157053, -0.4061743551778312, -0.3309640072879247,
+        -0.3288304279970067, -0.2840320824143002, -0.2554491023130955,
+        -0.06900768579200978, -0.02270312269494279, 0.0,
+    )))  # fmt: skip
+    x[-1] = 0.0
+    h = np.array(j((
+        0.0, 0.0, 0.07300818887167615, 0.07334334798813526, 0.07481831030718077,
+        0.08585259013206217, 0.15389644608853942, 0.1634929891435065,
+        0.18530737686672688,
+    )))  # fmt: skip
+    r = j((
+        0.0, 0.0260326511651529, 0.015176782000049838, 0.00576579840887046,
+        0.01637320957710887, 0.050555230432650325, 0.0648918342602031, 0.0,
+        0.06492938106001697,
+    ))  # fmt: skip
+    v, v_u, theta_f = j((0.794115867681721, 0.2382347603045163, 0.34109956952147164))
+    t_pulse = j((0.3460857253860751, 0.6460857253860751))
+    return hf.Problem(
+        material=hf.Material(v=v, v_u=v_u, theta_f=theta_f),
+        inflow=hf.TableInflow(
+            t=(0.0, *t_pulse), r0=j((0.0, 0.0038400712872258326, 0.0))
+        ),
+        initial=hf.TablePile(x=tuple(x), h=tuple(h), r=tuple(r)),
+    )
+
+
+def _check(run, prob, t_end, n=11):
+    """Grains conserved to 1e-11 and r >= 0, h >= 0 at n times."""
+    for t in np.linspace(0.0, t_end, n):
+        r, h = run.state(float(t))
+        lo = min(r.x[0], h.x[0])
+        total = r.integral(lo, 0.0) + h.integral(lo, 0.0)
+        expected = prob.initial_mass() + float(prob.poured(t))
+        assert abs(total - expected) <= 1e-11 * max(expected, 1.0), (t, total)
+        assert np.all(r.y >= 0.0) and np.all(h.y >= -1e-15), t
+
+
+def test_the_pin_ahead_of_a_lower_edge_is_never_merged_away():
+    # A tail writes its piece up to its old position, where the lower edge of the
+    # region above has just arrived; the node beyond is a stale one under that
+    # region, in line with the piece. Merging used to drop the pin, and the pile
+    # ahead of the edge became an interpolation to the next node beyond the region.
+    st = Static((-1.0, -0.5, -0.3, 0.0), (0.0, 0.25, 0.35, 0.5))
+    merged = st.with_piece(-0.6, 0.2, -0.5, 0.25, merge=True)
+    assert -0.5 not in merged.x  # a straight continuation merges
+    pinned = st.with_piece(-0.6, 0.2, -0.5, 0.25, merge=True, keep=(-0.5,))
+    assert -0.5 in pinned.x
+    assert pinned.value(-0.5) == 0.25
+
+
+def test_d1_runs_through_and_conserves_grains():
+    prob = _d1()
+    run = run_exact(prob, 1.0)  # stopped at t = 0.93329 (r < 0)
+    _check(run, prob, 1.0, n=41)
+    # The transition the fix concerns: the lower edge of one region reaches the
+    # point the tail of the region below left at the previous event.
+    assert any(0.93 < s.t_start < 0.94 for s in run.snapshots)
+    # Rounded to 4 digits it stopped at t = 0.5123 ("a flat r = 0 stretch").
+    prob4 = _d1(lambda a: tuple(float(f"{v:.4g}") for v in a))
+    _check(run_exact(prob4, 1.0), prob4, 1.0)
+
+
+def test_d1_the_grid_converges_to_it():
+    """Where the fix acts (x < -0.5: the lower regions and the foot) the grid's L1
+    error in h halves with dx (measured 6.2e-5, 3.2e-5, 1.6e-5, 8.3e-6, 4.2e-6 at
+    dx = 2e-3 ... 1.25e-4, richardson 2.6e-5 ... 1.0e-6) and its foot is within a
+    few dx of the exact one."""
+    prob = _d1()
+    sol = hf.solve(prob, 1.0, method="exact", t_eval=[0.95, 1.0])
+    errors = []
+    for dx in (2e-3, 1e-3):
+        g = hf.solve(prob, 1.0, method="grid", t_eval=[0.95, 1.0], dx=dx)
+        edges = np.concatenate((g.x - 0.5 * dx, [0.0]))
+        worst = 0.0
+        for i, t in enumerate(g.t):
+            _, h = sol.sol(float(t))
+            cum = np.array([h.integral(edges[0], e) for e in edges])
+            err = np.abs(g.h[i] - np.diff(cum) / dx) * dx
+            below = g.x < -0.5
+            mass = cum[np.searchsorted(edges, -0.5)] - cum[0]
+            worst = max(worst, float(err[below].sum()) / mass)
+            assert abs(g.front[i] - sol.front[i]) <= 3 * dx, (dx, t)
+        errors.append(worst)
+    assert errors[1] <= 0.01 and errors[0] / errors[1] >= 1.6, errors
+
+
+@pytest.mark.parametrize("rel", [1e-12, 1e-9, 1e-6, 1e-3])
+def test_cases_near_d1_run_through(rel):
+    """Inputs of D1 perturbed by a relative ``rel``: each case runs through. Before,
+    17 of 48 (rel 1e-12 ... 1e-2) stopped at t = 0.5123 on a flat r = 0 stretch."""
+    rng = np.random.default_rng(int(-np.log10(rel)))
+    for _ in range(6):
+
+        def jitter(a):
+            a = np.asarray(a, float)
+            return tuple(float(v) for v in a * (1 + rel * rng.uniform(-1, 1, a.size)))
+
+        prob = _d1(jitter)
+        _check(run_exact(prob, 1.0), prob, 1.0)

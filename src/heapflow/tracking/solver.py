@@ -39,6 +39,7 @@ from ..params import (
 )
 from ..physics import layer_width
 from .edges import UNSUPPORTED, EdgeRules
+from .sample import frontier, sample_run
 from .state import Edge, Lin, Node, Region, Segment, Static, rolling_h, rolling_q
 from .view import Snapshot, StateView
 
@@ -888,22 +889,15 @@ def solve_exact(problem: Problem, t_end: float, t_eval=None, nx: int = 401, **op
     cpu = time.process_time()
     run = ExactRun(problem, t_end, **options)
     te = np.linspace(0.0, t_end, 101) if t_eval is None else np.asarray(t_eval, float)
-    fronts = np.array([run.front(t) for t in te])
+    fronts = frontier(run, te)
     x_min = min(float(np.min(fronts)), min(problem.initial_profile()[0]))
     x_min = x_min * 1.05 if x_min < 0 else -1.0
     if run.x_wall is not None:
         x_min = max(x_min, run.x_wall)  # nothing lies beyond a silo's far wall
     x = np.linspace(x_min, 0.0, nx)
-    r = np.empty((te.size, nx))
-    h = np.empty((te.size, nx))
-    total = np.empty(te.size)
-    wall = np.empty(te.size)
-    for i, t in enumerate(te):
-        rp, hp = run.state(float(t))
-        r[i] = rp(x)
-        h[i] = hp(x)
-        total[i] = rp.integral(x_min, 0.0) + hp.integral(x_min, 0.0)
-        wall[i] = hp(0.0)
+    # All output times at once, snapshot by snapshot (tracking/sample.py).
+    samples = sample_run(run, te, x, front=fronts)
+    r, h, total, wall = samples.r, samples.h, samples.total, samples.wall
     poured = problem.initial_mass() + problem.poured(te)
     events = tuple(e for e in run.events if e.t <= t_end * (1 + END_RTOL))
     scale = max(float(np.max(np.abs(poured))), 1e-300)

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..profiles import PiecewiseLinear
+from .sample import clamp_roundoff
 from .state import Region, Static
 
 __all__ = ["Snapshot", "StateView"]
@@ -124,7 +125,15 @@ class StateView:
         jump; h is continuous except for the step a silo's far wall sends uphill.
         Only 0 <= t <= t_end (a ValueError otherwise).
         """
-        t = self._check_time(t)
+        xs, rs, hs = self.state_nodes(self._check_time(t))
+        return PiecewiseLinear(xs, rs), PiecewiseLinear(xs, hs)
+
+    def state_nodes(self, t: float) -> tuple[list, list, list]:
+        """The nodes (x, r, h) of :meth:`state` at a checked time t [L].
+
+        x is non-decreasing; a jump of r or h is two nodes at one x (left limit,
+        then right limit).
+        """
         s = self._snapshot_at(t)
         st, regions = s.static, s.regions
         pts = []  # (x, r left, r right, h left, h right)
@@ -182,4 +191,6 @@ class StateView:
                 xs.append(x)
                 rs.append(rr)
                 hs.append(hr)
-        return PiecewiseLinear(xs, rs), PiecewiseLinear(xs, hs)
+        # h computed as a difference comes out as -1e-16 where it is zero.
+        hs = clamp_roundoff(hs, 1e-12 * self.scale_v).tolist()
+        return xs, rs, hs

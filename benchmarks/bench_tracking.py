@@ -1,11 +1,14 @@
 """Speed of the exact event-driven solver, and the grid solver at a matched error.
 
 Run: ``python benchmarks/bench_tracking.py``. Prints Markdown for RESULTS.md.
+``python benchmarks/bench_tracking.py sampling`` times only the output sampling (2 vs
+2,001 output times for case (i) to t = 200, a silo over 40 periods with 20,001).
 """
 
 from __future__ import annotations
 
 import platform
+import sys
 import time
 
 import numpy as np
@@ -22,6 +25,40 @@ def timed(fn, repeat=3):
         out = fn()
         best = min(best, time.perf_counter() - t0)
     return best, out
+
+
+def timed_both(fn, repeat=5):
+    """(min wall time, min CPU time) over ``repeat`` runs [s]."""
+    wall, cpu = np.inf, np.inf
+    for _ in range(repeat):
+        t0, c0 = time.perf_counter(), time.process_time()
+        fn()
+        wall = min(wall, time.perf_counter() - t0)
+        cpu = min(cpu, time.process_time() - c0)
+    return wall, cpu
+
+
+def sampling() -> None:
+    """Output times: the same exact run sampled at few and at many times."""
+    print("| run | output times | events | wall time [s] | CPU time [s] |")
+    print("|---|---|---|---|---|")
+    case_i = hf.Problem()  # v = 1, v_u = 1/0.3, theta_f = 0.5, r0 = 0.1
+    silo = hf.Problem(model=hf.Model(far_wall=1.0))
+    m = silo.material
+    period = 1.0 / m.v + 1.0 / m.v_u  # P = L/v + L/v_u, docs/beyond.md
+    for name, prob, t_end, counts in (
+        ("case (i) to t = 200", case_i, 200.0, (2, 2001)),
+        ("silo L = 1 to t = 40 P", silo, 40 * period, (2, 20001)),
+    ):
+        for n in counts:
+            te = np.linspace(0.0, t_end, n)
+            sol = hf.solve(prob, t_end, method="exact", t_eval=te)
+            wall, cpu = timed_both(
+                lambda prob=prob, t_end=t_end, te=te: hf.solve(
+                    prob, t_end, method="exact", t_eval=te
+                )
+            )
+            print(f"| {name} | {n} | {sol.stats['events']} | {wall:.3f} | {cpu:.3f} |")
 
 
 def main() -> None:
@@ -65,4 +102,9 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    if sys.argv[1:] == ["sampling"]:
+        print(f"machine: {platform.machine()}, python {platform.python_version()}")
+        sampling()
+    else:
+        main()
+        sampling()

@@ -2,7 +2,7 @@
 
 Between two events every position and every value of the state is linear in t (see
 :mod:`heapflow.tracking.state`), so the profile at any time of one snapshot has the
-same list of breakpoints, each a linear function of t. :func:`sample_run` builds
+same list of breakpoints, each a linear function of t. :class:`Sampler` builds
 that list for all the output times of a snapshot as arrays (one row per time, one
 column per breakpoint: NumPy, no loop over the times) and evaluates the rows on the
 output grid. It follows :meth:`heapflow.tracking.view.StateView.state` and
@@ -26,7 +26,7 @@ import numpy as np
 
 from .state import Static
 
-__all__ = ["Samples", "clamp_roundoff", "frontier", "sample_run"]
+__all__ = ["Sampler", "Samples", "clamp_roundoff", "frontier", "sample_run"]
 
 #: Output times of one snapshot from which its profiles are built as arrays; below
 #: it the view's scalar ``state_nodes`` is cheaper (the array path costs about as
@@ -74,20 +74,12 @@ def clamp_roundoff(y, tol: float):
     return np.where((y < 0.0) & (y >= -tol), 0.0, y)
 
 
-def frontier(run, times) -> np.ndarray:
-    """The foot of the pile at each time (``run.front``) [L]."""
-    times = _checked(run, times)
-    out = np.empty(times.size)
-    for k, rows in _by_snapshot(run, times):
-        if rows.size < VECTOR_MIN:
-            out[rows] = [run.front(float(times[i])) for i in rows]
-        else:
-            out[rows] = _Snap(run, run.snapshots[k], times[rows]).foot()
-    return out
+class Sampler:
+    """An exact run's profiles at many times, ready to be evaluated on any grid.
 
-
-def sample_run(run, times, x, front=None) -> Samples:
-    """The exact state at ``times`` on the grid ``x`` (increasing, up to 0).
+    The profiles (rows of nodes) and the foot do not depend on the output grid, so
+    the foot can choose the grid (``solve_exact`` spans it) before :meth:`on`
+    evaluates the profiles on it.
 
     Parameters
     ----------
@@ -95,61 +87,65 @@ def sample_run(run, times, x, front=None) -> Samples:
         A finished run.
     times : array_like, shape (n_t,)
         Output times [T] in [0, t_end].
-    x : array_like, shape (n_x,)
-        Output positions [L], increasing; the grains are integrated over
-        [x[0], 0].
-    front : ndarray, shape (n_t,), optional
-        The foot at ``times`` if already known (:func:`frontier`).
-
-    Returns
-    -------
-    Samples
     """
-    times = _checked(run, times)
-    x = np.asarray(x, dtype=float)
-    nt = times.size
-    r = np.empty((nt, x.size))
-    h = np.empty((nt, x.size))
-    total = np.empty(nt)
-    wall = np.empty(nt)
-    feet = np.empty(nt) if front is None else np.asarray(front, dtype=float)
-    xq = np.append(x, 0.0)
-    # The profiles of all snapshots, then one evaluation for each bucket of rows
-    # with about as many nodes (padded by repeating a row's last node). A snapshot
-    # with few output times takes the view's scalar path, whose cost is per time.
-    buckets: dict[int, list] = {}
 
-    def add(rows, nodes):
+    def __init__(self, run, times) -> None:
+        self.times = _checked(run, times)
+        #: The foot of the pile at each time [L] (``run.front``).
+        self.front = np.empty(self.times.size)
+        # Rows of nodes in buckets of about as many nodes (padded later by repeating
+        # a row's last node). A snapshot with few output times takes the view's
+        # scalar path, whose cost is per time.
+        self._buckets: dict[int, list] = {}
+        for k, rows in _by_snapshot(run, self.times):
+            if rows.size < VECTOR_MIN:
+                for i in rows:
+                    t = float(self.times[i])
+                    nodes = run.state_nodes(t)
+                    self._add(np.array([i]), tuple(np.array([v]) for v in nodes))
+                    self.front[i] = run.front(t)
+                continue
+            snap = _Snap(run, run.snapshots[k], self.times[rows])
+            self._add(rows, snap.profile())
+            self.front[rows] = snap.foot()
+
+    def _add(self, rows, nodes) -> None:
         width = 1 << max(int(nodes[0].shape[1]) - 1, 0).bit_length()
-        buckets.setdefault(width, []).append((rows, nodes))
+        self._buckets.setdefault(width, []).append((rows, nodes))
 
-    for k, rows in _by_snapshot(run, times):
-        if rows.size < VECTOR_MIN:
-            for i in rows:
-                xs, rs, hs = run.state_nodes(float(times[i]))
-                add(
-                    np.array([i]),
-                    tuple(np.array([v], dtype=float) for v in (xs, rs, hs)),
-                )
-                if front is None:
-                    feet[i] = run.front(float(times[i]))
-            continue
-        snap = _Snap(run, run.snapshots[k], times[rows])
-        add(rows, snap.profile())
-        if front is None:
-            feet[rows] = snap.foot()
-    lo = float(x[0])
-    for width, parts in buckets.items():
-        rows = np.concatenate([p[0] for p in parts])
-        x2, r2, h2 = (
-            np.concatenate([_pad(p[1][i], width) for p in parts]) for i in range(3)
-        )
-        rv, hv = _evaluate(x2, (r2, h2), xq)
-        r[rows] = rv[:, :-1]
-        h[rows] = hv[:, :-1]
-        wall[rows] = hv[:, -1]
-        total[rows] = _integral(x2, r2, lo, 0.0) + _integral(x2, h2, lo, 0.0)
-    return Samples(r=r, h=h, total=total, wall=wall, front=feet)
+    def on(self, x) -> Samples:
+        """The state on the grid ``x`` [L] (increasing, up to 0); the grains are
+        integrated over [x[0], 0]."""
+        x = np.asarray(x, dtype=float)
+        nt = self.times.size
+        r = np.empty((nt, x.size))
+        h = np.empty((nt, x.size))
+        total = np.empty(nt)
+        wall = np.empty(nt)
+        xq = np.append(x, 0.0)
+        lo = float(x[0])
+        for width, parts in self._buckets.items():
+            rows = np.concatenate([p[0] for p in parts])
+            x2, r2, h2 = (
+                np.concatenate([_pad(p[1][i], width) for p in parts]) for i in range(3)
+            )
+            rv, hv = _evaluate(x2, (r2, h2), xq)
+            r[rows] = rv[:, :-1]
+            h[rows] = hv[:, :-1]
+            wall[rows] = hv[:, -1]
+            total[rows] = _integral(x2, r2, lo, 0.0) + _integral(x2, h2, lo, 0.0)
+        return Samples(r=r, h=h, total=total, wall=wall, front=self.front)
+
+
+def frontier(run, times) -> np.ndarray:
+    """The foot of the pile at each time [L], as ``run.front`` gives it."""
+    return Sampler(run, times).front
+
+
+def sample_run(run, times, x) -> Samples:
+    """The exact state at ``times`` [T] on the grid ``x`` [L] (increasing, up to 0):
+    ``Sampler(run, times).on(x)``."""
+    return Sampler(run, times).on(x)
 
 
 def _pad(a: np.ndarray, width: int) -> np.ndarray:
@@ -190,6 +186,7 @@ class _Snap:
         self.t = t
         self.n = t.size
         self.k = run.k
+        self._foot_points = None  # _static_points(-inf, foot bound), from profile()
         # The pieces the edges are freezing: (x_a, h_a, x_b, h_b, edge), sorted in x
         # as Edge.frozen gives them.
         self.pieces = []
@@ -280,6 +277,13 @@ class _Snap:
         xs = np.stack(cols_x, axis=1)
         hs = np.stack(cols_h, axis=1)
         keep = np.stack(masks, axis=1)
+        if keep.all():
+            # The usual case: every point on every row, in one order of x that the
+            # first row gives (strictly increasing: no ties to break, no duplicate).
+            order = np.lexsort((hs[0], np.asarray(ranks, dtype=float), xs[0]))
+            xs, hs = xs[:, order], hs[:, order]
+            if np.all(xs[:, 1:] > xs[:, :-1]):
+                return xs, hs, keep
         rank = np.broadcast_to(np.asarray(ranks, dtype=float), xs.shape)
         # pts.sort() on (x, rank, h), the dropped points last.
         key_x = np.where(keep, xs, np.inf)
@@ -302,9 +306,11 @@ class _Snap:
         zero = self._full(0.0)
         cols: list[tuple] = []  # (x, rl, rr, hl, hr, keep or None)
         left = self._full(-np.inf)
-        for reg in regions:
+        for j, reg in enumerate(regions):
             xl = self._edge_x(reg.lower)
             xs, hs, keep = self._static_points(left, xl)
+            if j == 0:
+                self._foot_points = (xs, hs, keep)  # the foot looks there too
             for j in range(xs.shape[1]):
                 on = keep[:, j] & (xs[:, j] < xl)
                 if on.any():
@@ -336,6 +342,8 @@ class _Snap:
         before_wall = left < 0.0
         if before_wall.any():
             xs, hs, keep = self._static_points(np.where(before_wall, left, 0.0), 0.0)
+            if not regions:
+                self._foot_points = (xs, hs, keep)
             for j in range(xs.shape[1]):
                 on = keep[:, j] & (xs[:, j] > left) & before_wall
                 if on.any():
@@ -361,7 +369,8 @@ class _Snap:
     # ----------------------------------------------------------------- the foot
     def _static_foot(self, below):
         """StateView._static_foot: NaN where the pile has no grains below ``below``."""
-        xs, hs, keep = self._static_points(-np.inf, below)
+        cached = self._foot_points
+        xs, hs, keep = cached if cached else self._static_points(-np.inf, below)
         if xs.shape[1] == 0:
             return self._full(np.nan)
         xs, hs = _compact(keep, xs, hs)
@@ -387,6 +396,8 @@ class _Snap:
 # ------------------------------------------------------------------ rows of nodes
 def _compact(keep, *arrays):
     """Each row's kept columns first (in order), the rest repeating its last one."""
+    if keep.all():
+        return arrays
     order = np.argsort(~keep, axis=1, kind="stable")
     count = keep.sum(axis=1)
     last = np.maximum(count - 1, 0)

@@ -39,7 +39,7 @@ from ..params import (
 )
 from ..physics import layer_width
 from .edges import UNSUPPORTED, EdgeRules
-from .sample import frontier, sample_run
+from .sample import Sampler
 from .state import Edge, Lin, Node, Region, Segment, Static, rolling_h, rolling_q
 from .view import Snapshot, StateView
 
@@ -889,14 +889,15 @@ def solve_exact(problem: Problem, t_end: float, t_eval=None, nx: int = 401, **op
     cpu = time.process_time()
     run = ExactRun(problem, t_end, **options)
     te = np.linspace(0.0, t_end, 101) if t_eval is None else np.asarray(t_eval, float)
-    fronts = frontier(run, te)
+    # All output times at once, snapshot by snapshot (tracking/sample.py).
+    sampler = Sampler(run, te)
+    fronts = sampler.front
     x_min = min(float(np.min(fronts)), min(problem.initial_profile()[0]))
     x_min = x_min * 1.05 if x_min < 0 else -1.0
     if run.x_wall is not None:
         x_min = max(x_min, run.x_wall)  # nothing lies beyond a silo's far wall
     x = np.linspace(x_min, 0.0, nx)
-    # All output times at once, snapshot by snapshot (tracking/sample.py).
-    samples = sample_run(run, te, x, front=fronts)
+    samples = sampler.on(x)
     r, h, total, wall = samples.r, samples.h, samples.total, samples.wall
     poured = problem.initial_mass() + problem.poured(te)
     events = tuple(e for e in run.events if e.t <= t_end * (1 + END_RTOL))

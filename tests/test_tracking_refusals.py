@@ -119,3 +119,19 @@ def test_cases_near_d1_run_through(rel):
 
         prob = _d1(jitter)
         _check(run_exact(prob, 1.0), prob, 1.0)
+
+
+def test_a_run_max_events_cannot_finish_is_refused_early():
+    # Case (i) to t = 1e12 needs ~4.9e6 events (67 sqrt(t / 200)); it ran for 33 s
+    # before max_events = 200,000 stopped it. Now it is refused at 2,048 events,
+    # with the estimate.
+    with pytest.raises(ValueError, match=r"needs about 4\.\de\+06 events") as err:
+        run_exact(hf.Problem(), 1e12)
+    assert "(2048 by t =" in str(err.value) and "max_events = 200000" in str(err.value)
+    # Where pouring stops the events stop too: no estimate, the run goes through.
+    stops = hf.Problem(inflow=hf.TableInflow(t=(0.0, 1.0, 2.0), r0=(0.1, 0.1, 0.0)))
+    assert len(run_exact(stops, 1e12).events) < 50
+    # Within the budget nothing changes: 1e6 needs ~4,900 events.
+    closed = hf.exact.empty_constant(hf.Material(), 0.1)
+    run = run_exact(hf.Problem(), 1e6)
+    assert run.front(1e6) == pytest.approx(float(closed.front(1e6)), rel=1e-9)

@@ -13,9 +13,22 @@ import math
 from ..events import Event, EventKind
 from .state import Edge, Lin, Node, Segment, rolling_h
 
-__all__ = ["UNSUPPORTED", "EdgeRules"]
+__all__ = ["FLAT", "STEP", "UNSUPPORTED", "EdgeRules"]
 
 UNSUPPORTED = "which the exact solver does not support yet (use method='grid')"
+
+#: Why a flat r = 0 stretch at an edge is refused (docs/method.md).
+FLAT = (
+    "with a flat r = 0 stretch (r and r_x vanish together there, so neither front "
+    "condition fixes the edge's speed), "
+)
+
+#: Why an edge at a step of h is refused (docs/method.md).
+STEP = (
+    "meets a step of h (in a silo: the one the far wall sends uphill; the edge would "
+    "freeze it into a vertical step of the static pile, for which there is no front "
+    "condition), "
+)
 
 
 class EdgeRules:
@@ -96,7 +109,7 @@ class EdgeRules:
         if r_x >= -1e-14 * (1.0 + abs(seg.q.sx)):
             raise ValueError(
                 f"method='exact': at t = {t!r}, x = {xu!r} the rolling layer ends "
-                "uphill with a flat r = 0 stretch, " + UNSUPPORTED
+                "uphill " + FLAT + UNSUPPORTED
             )
         s = -self.v - self.vu * (hx - self.th) / r_x
         freeze = hx + self.vu * (self.th - hx) / s
@@ -156,13 +169,14 @@ class EdgeRules:
         if r_x <= 1e-14 * (1.0 + abs(first.q.sx)):
             raise ValueError(
                 f"method='exact': at t = {t!r}, x = {xe!r} the rolling layer ends "
-                "downhill with a flat r = 0 stretch, " + UNSUPPORTED
+                "downhill " + FLAT + UNSUPPORTED
             )
         speed = -self.v + self.vu * (self.th - first.h.sx) / r_x
         if speed < -1e-9 * self.v:
             raise ValueError(
                 f"method='exact': inconsistent front at t = {t!r}, x = {xe!r} "
-                f"(speed {speed!r}); please report this case"
+                f"(speed {speed!r}: the edge would climb faster than r = 0 allows); "
+                "please report this case and use method='grid'"
             )
         h_here = first.h.at(xe, t)
         if speed <= 1e-12 * self.v:

@@ -38,7 +38,7 @@ from ..params import (
     TableInflow,
 )
 from ..physics import layer_width
-from .edges import UNSUPPORTED, EdgeRules
+from .edges import STEP, UNSUPPORTED, EdgeRules
 from .sample import Sampler
 from .state import Edge, Lin, Node, Region, Segment, Static, rolling_h, rolling_q
 from .view import Snapshot, StateView
@@ -181,6 +181,7 @@ class ExactRun(EdgeRules, StateView):
                     f"before t = {t!r}; raise max_events or shorten t_end"
                 )
             self._record(t, static, regions)
+            self._check_event_budget(t)
             # A cascade: hundreds of events in a vanishing time (nodes multiplying
             # at one point) would otherwise run on to max_events, slowly.
             window = 400
@@ -216,6 +217,39 @@ class ExactRun(EdgeRules, StateView):
                 tol = 1e-9 * extent  # no progress in floating point: below round-off
             t = t_next
             static, regions = self._handle(t, static, regions, tol)
+
+    def _pours_for_ever(self) -> bool:
+        """True if grains are still poured at t_end (r0(t_end) > 0)."""
+        inflow = self.inflow
+        if isinstance(inflow, TableInflow):
+            return inflow.r0[-1] > 0.0
+        if isinstance(inflow, LinearInflow):
+            return inflow.v0 > 0.0
+        return inflow.r0 > 0.0
+
+    def _check_event_budget(self, t: float) -> None:
+        """Refuse early a run that max_events cannot finish.
+
+        While grains are poured the pile keeps growing: an open pile's foot moves
+        like sqrt(t) and lays a layer of fixed width per few events (case (i): 67
+        events by t = 200, 4,000 by t = 7.4e5), a silo's rises at a constant rate
+        (events grow like t). So events grow at least like sqrt(t), and n events by t
+        need at least n sqrt(t_end / t) by t_end. Checked at 2,000, 4,000, 8,000, ...
+        events (past the initial pile's transients), refused only when that bound
+        exceeds max_events tenfold: t_end = 1e12 for case (i) ran for 33 s before
+        max_events stopped it.
+        """
+        n = len(self.snapshots)
+        if n < 2000 or n & (n - 1) or t <= 0.0 or not self._pours_for_ever():
+            return
+        need = n * math.sqrt(self.t_end / t)
+        if need > 10 * self.max_events:
+            raise ValueError(
+                f"method='exact': t_end = {self.t_end!r} needs about {need:.1e} events "
+                f"or more ({n} by t = {t:.3g}; while grains are poured they grow at "
+                f"least like sqrt(t)), more than max_events = {self.max_events}; "
+                "raise max_events or shorten t_end"
+            )
 
     def _initial_regions(self, static: Static):
         """Rolling regions of a layer already rolling at t = 0 (``TablePile.r``).
@@ -311,7 +345,8 @@ class ExactRun(EdgeRules, StateView):
             c = self._start_speed(hs, dr0)
             if c is None:
                 raise ValueError(
-                    f"method='exact': no jumpless front can leave the wall at t = {t!r}"
+                    "method='exact': no jumpless front can leave the wall at t = "
+                    f"{t!r} (the front condition has no root in (0, v]), " + UNSUPPORTED
                 )
             h = self._born_h(hv, hs, 0.0, t, c)
             edge = Edge(0.0, t, -c, "advancing", hv)
@@ -645,7 +680,8 @@ class ExactRun(EdgeRules, StateView):
                         ):
                             raise ValueError(
                                 f"method='exact': at t = {t!r} a tail meets the cliff "
-                                "a far wall sent uphill, " + UNSUPPORTED
+                                "a far wall sent uphill (an edge at a step of h: no "
+                                "front condition covers it), " + UNSUPPORTED
                             )
                         return False  # the cliff reached the wall or met the tail
                     if up is not None:
@@ -660,8 +696,7 @@ class ExactRun(EdgeRules, StateView):
                     if abs(dh) > 1e-9 * (self.scale_v + abs(segs[j].h.at(xn, t))):
                         raise ValueError(
                             f"method='exact': at t = {t!r}, x = {xn!r} an edge of the "
-                            "rolling layer meets a step of h (in a silo: the one the "
-                            "far wall sends uphill), " + UNSUPPORTED
+                            "rolling layer " + STEP + UNSUPPORTED
                         )
                 if i == 0:
                     node = nodes.pop(0)
@@ -757,8 +792,7 @@ class ExactRun(EdgeRules, StateView):
                 ):
                     raise ValueError(
                         f"method='exact': at t = {t!r}, x = {x!r} an edge of the "
-                        "rolling layer meets a step of h (in a silo: the one the far "
-                        "wall sends uphill), " + UNSUPPORTED
+                        "rolling layer " + STEP + UNSUPPORTED
                     )
             self.events.append(Event(t=t, x=a, kind=EventKind.ROLLING_CLOSES))
             piece = (a, seg.h.at(a, t), b, seg.h.at(b, t))
@@ -814,8 +848,7 @@ class ExactRun(EdgeRules, StateView):
                 if abs(h_l - h_r) > 1e-9 * (self.scale_v + abs(h_l)):
                     raise ValueError(
                         f"method='exact': at t = {t!r}, x = {x!r} an edge of the "
-                        "rolling layer meets a step of h (in a silo: the one the far "
-                        "wall sends uphill), " + UNSUPPORTED
+                        "rolling layer " + STEP + UNSUPPORTED
                     )
                 # Where r jumps at the node, the side that is not dry keeps its
                 # jump: a tail or a front that moves with it at v.

@@ -580,19 +580,22 @@ def test_the_solver_does_not_depend_on_the_unit_of_length(lam, initial):
 
 def test_a_run_that_loses_grains_is_refused(monkeypatch):
     # The safety net under every transition: a defect above 1e-8 is an error, not
-    # a result. Simulate a transition that loses grains by shrinking one profile.
-    from heapflow.profiles import PiecewiseLinear
-    from heapflow.tracking import solver as tracking_solver
+    # a result. Simulate a transition that loses grains by shrinking the sampled h
+    # (solve samples all output times at once, tracking/sample.py).
+    from dataclasses import replace
 
-    real = tracking_solver.ExactRun.state
+    from heapflow.tracking import sample
 
-    def leaky(self, t):
-        r, h = real(self, t)
-        if t > 1.0:
-            h = PiecewiseLinear(h.x, h.y * (1.0 - 1e-6))
-        return r, h
+    real = sample.Sampler.on
 
-    monkeypatch.setattr(tracking_solver.ExactRun, "state", leaky)
+    def leaky(self, x):
+        out = real(self, x)
+        late = (self.times > 1.0)[:, None]
+        h = np.where(late, out.h * (1.0 - 1e-6), out.h)
+        lost = 1e-6 * np.sum(out.h, axis=1) * (x[1] - x[0])
+        return replace(out, h=h, total=out.total - np.where(late[:, 0], lost, 0.0))
+
+    monkeypatch.setattr(sample.Sampler, "on", leaky)
     with pytest.raises(ValueError, match=r"grains not conserved.*please report"):
         hf.solve(hf.Problem(), 2.0, method="exact")
 

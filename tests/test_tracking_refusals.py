@@ -135,3 +135,30 @@ def test_a_run_max_events_cannot_finish_is_refused_early():
     closed = hf.exact.empty_constant(hf.Material(), 0.1)
     run = run_exact(hf.Problem(), 1e6)
     assert run.front(1e6) == pytest.approx(float(closed.front(1e6)), rel=1e-9)
+
+
+def test_stacked_edges_read_the_static_pile_of_their_own_gap():
+    """Two splits leave edges moving together at v (a tail and the lower edge above
+    it): region 0's tail with region 1's lower edge, region 1's tail with region 2's
+    lower edge. Between events the pieces the tails freeze reach under the regions
+    above them; the view read region 0's piece under region 2's lower edge from
+    t = 0.3081 on, so the state gained 1.7e-3 grains until the next event (at each
+    event it was right) and solve() refused it as grains not conserved."""
+    prob = hf.Problem(
+        material=hf.Material(v=1.0, v_u=0.5, theta_f=0.5),
+        inflow=hf.TableInflow(
+            t=(0.0, 0.7869400213255485, 0.8412262739581198, 2.251094017890158),
+            r0=(0.09703819488632702, 0.19614743996024775, 0.0, 0.14495798815470673),
+        ),
+        initial=hf.TablePile(
+            x=(-1.9364133553649268, -1.7116807745607325, -0.10270110572551228,
+               -0.0990726073481294, 0.0),
+            h=(0.0, 0.09513524540028197, 1.4268918906995494, 1.4283766691018913,
+               1.4828263487217348),
+            r=(0.0, 0.07535131086748066, 0.0, 0.03297317164990922, 0.0),
+        ),
+    )  # fmt: skip
+    run = run_exact(prob, 4.0)
+    _check(run, prob, 4.0, n=401)  # many times inside each snapshot
+    sol = hf.solve(prob, 4.0, method="exact", t_eval=np.linspace(0.0, 4.0, 201))
+    assert np.all(np.abs(sol.diagnostics["mass_defect"]) <= 1e-11)

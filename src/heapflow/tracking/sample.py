@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .state import Static
+from .state import Static, gap_edges
 
 __all__ = ["Sampler", "Samples", "clamp_roundoff", "frontier", "sample_run"]
 
@@ -187,25 +187,32 @@ class _Snap:
         self.n = t.size
         self.k = run.k
         self._foot_points = None  # _static_points(-inf, foot bound), from profile()
-        # The pieces the edges are freezing: (x_a, h_a, x_b, h_b, edge), sorted in x
-        # as Edge.frozen gives them.
-        self.pieces = []
-        for reg in self.regions:
-            for e in (reg.lower, reg.upper):
-                if e is None or e.freeze is None or e.speed == 0.0:
-                    continue
-                xb = e.x0 + e.speed * (t - e.t0)
-                hb = e.h0 + e.freeze * (xb - e.x0)
-                fwd = xb >= e.x0
-                self.pieces.append(
-                    (
-                        np.where(fwd, e.x0, xb),
-                        np.where(fwd, e.h0, hb),
-                        np.where(fwd, xb, e.x0),
-                        np.where(fwd, hb, e.h0),
-                        e,
-                    )
+        # The pieces the edges are freezing, (x_a, h_a, x_b, h_b, edge) sorted in x
+        # as Edge.frozen gives them, for each static gap (view.gap_edges).
+        self.gaps = [
+            self._pieces(gap_edges(self.regions, j))
+            for j in range(len(self.regions) + 1)
+        ]
+
+    def _pieces(self, edges) -> list:
+        t = self.t
+        out = []
+        for e in edges:
+            if e is None or e.freeze is None or e.speed == 0.0:
+                continue
+            xb = e.x0 + e.speed * (t - e.t0)
+            hb = e.h0 + e.freeze * (xb - e.x0)
+            fwd = xb >= e.x0
+            out.append(
+                (
+                    np.where(fwd, e.x0, xb),
+                    np.where(fwd, e.h0, hb),
+                    np.where(fwd, xb, e.x0),
+                    np.where(fwd, hb, e.h0),
+                    e,
                 )
+            )
+        return out
 
     def _full(self, v) -> np.ndarray:
         return np.broadcast_to(np.asarray(v, dtype=float), (self.n,))
@@ -225,16 +232,17 @@ class _Snap:
         inner = np.interp(xq, xs, hs)
         return np.where(xq >= xs[-1], hs[-1], np.where(xq < xs[0], 0.0, inner))
 
-    def _static_value(self, xq) -> np.ndarray:
-        """StateView._static_value: the first frozen piece holding x, else the pile."""
+    def _static_value(self, xq, pieces) -> np.ndarray:
+        """StateView._static_value_at: the first frozen piece holding x, else the
+        pile."""
         out = self._pile_value(xq)
-        for xa, _, xb, _, e in reversed(self.pieces):
+        for xa, _, xb, _, e in reversed(pieces):
             on = (xa <= xq) & (xq <= xb)
             out = np.where(on, e.h0 + e.freeze * (xq - e.x0), out)
         return out
 
-    def _static_points(self, a, b):
-        """StateView._static_points on [a, b] at every time.
+    def _static_points(self, a, b, pieces):
+        """StateView._static_points on [a, b] (a gap with these pieces), every time.
 
         Returns columns (x, h, keep): sorted in x on every row, ``keep`` False for the
         points the view drops on that row (outside [a, b], a duplicate x).
@@ -248,14 +256,14 @@ class _Snap:
             if not (lo < xn < hi):
                 continue
             keep = (a < xn) & (xn < b)
-            for xa, _, xb, _, _ in self.pieces:
+            for xa, _, xb, _, _ in pieces:
                 keep &= ~((xa < xn) & (xn < xb))
             if keep.any():
                 cols_x.append(self._full(xn))
                 cols_h.append(self._full(hn))
                 ranks.append(2)
                 masks.append(keep)
-        for xa, ha, xb, hb, _ in self.pieces:
+        for xa, ha, xb, hb, _ in pieces:
             for xp, hp in ((xa, ha), (xb, hb)):
                 keep = (a <= xp) & (xp <= b)
                 if keep.any():
@@ -268,7 +276,7 @@ class _Snap:
             if keep.any():
                 safe = np.where(keep, end, 0.0)
                 cols_x.append(safe)
-                cols_h.append(self._static_value(safe))
+                cols_h.append(self._static_value(safe, pieces))
                 ranks.append(1)
                 masks.append(keep)
         if not cols_x:
@@ -308,7 +316,8 @@ class _Snap:
         left = self._full(-np.inf)
         for j, reg in enumerate(regions):
             xl = self._edge_x(reg.lower)
-            xs, hs, keep = self._static_points(left, xl)
+            gap = self.gaps[j]
+            xs, hs, keep = self._static_points(left, xl, gap)
             if j == 0:
                 self._foot_points = (xs, hs, keep)  # the foot looks there too
             for j in range(xs.shape[1]):
@@ -328,9 +337,9 @@ class _Snap:
                 ra = np.maximum(self._r_at(seg, a), 0.0)
                 h_a = self._lin(seg.h, a)
                 if i == 0 and reg.lower.mode == "cliff":
-                    h_left = self._static_value(a)
+                    h_left = self._static_value(a, gap)
                 elif i == 0 and reg.lower.mode != "far wall":
-                    h_a = self._static_value(a)
+                    h_a = self._static_value(a, gap)
                 cols.append(
                     (a, r_left, ra, h_a if h_left is None else h_left, h_a, None)
                 )
@@ -341,7 +350,9 @@ class _Snap:
             left = xu
         before_wall = left < 0.0
         if before_wall.any():
-            xs, hs, keep = self._static_points(np.where(before_wall, left, 0.0), 0.0)
+            xs, hs, keep = self._static_points(
+                np.where(before_wall, left, 0.0), 0.0, self.gaps[-1]
+            )
             if not regions:
                 self._foot_points = (xs, hs, keep)
             for j in range(xs.shape[1]):
@@ -370,7 +381,9 @@ class _Snap:
     def _static_foot(self, below):
         """StateView._static_foot: NaN where the pile has no grains below ``below``."""
         cached = self._foot_points
-        xs, hs, keep = cached if cached else self._static_points(-np.inf, below)
+        if cached is None:
+            cached = self._static_points(-np.inf, below, self.gaps[0])
+        xs, hs, keep = cached
         if xs.shape[1] == 0:
             return self._full(np.nan)
         xs, hs = _compact(keep, xs, hs)

@@ -225,3 +225,15 @@ class Static:
             if h > tol:
                 return self.x[i - 1] if i > 0 else self.x[0]
         return None
+
+
+def gap_edges(regions, j: int) -> list:
+    """The edges that bound the static gap below region ``j`` (``j = len(regions)``:
+    the gap above the last region): the upper end of region j - 1 and the lower edge
+    of region j, where they exist."""
+    out = []
+    if j > 0:
+        out.append(regions[j - 1].upper)
+    if j < len(regions):
+        out.append(regions[j].lower)
+    return out

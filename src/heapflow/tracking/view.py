@@ -14,7 +14,7 @@ import numpy as np
 
 from ..profiles import PiecewiseLinear
 from .sample import clamp_roundoff
-from .state import Region, Static
+from .state import Region, Static, gap_edges
 
 __all__ = ["Snapshot", "StateView"]
 
@@ -32,14 +32,28 @@ class StateView:
     """The foot of the pile and the exact profiles, at any time."""
 
     # -------------------------------------------------------------- the foot
-    def _static_points(self, static, regions, a: float, b: float, t: float):
-        """(x, h) of the static pile on [a, b], frozen pieces included, sorted."""
+    def _static_value_at(self, static, edges, x: float, t: float) -> float:
+        """Static h at x in a gap between regions, bounded by ``edges`` (gap_edges)."""
+        for e in edges:
+            piece = e.frozen(t) if e is not None else None
+            if piece is not None and piece[0] <= x <= piece[2]:
+                return e.h0 + e.freeze * (x - e.x0)
+        return static.value(x)
+
+    def _static_points(self, static, edges, a: float, b: float, t: float):
+        """(x, h) of the static pile on [a, b], a gap between rolling regions, sorted.
+
+        ``edges`` bound the gap (:func:`gap_edges`); only their frozen pieces lie in
+        it. A piece of another edge may reach into the gap where two edges move
+        together (a tail and the lower edge above it, both at v): that part of it is
+        under a region, and reading it put the wrong static h under the next region
+        up (grains gained by 1e-3 between two events, caught by the mass check).
+        """
         pieces = []
-        for reg in regions:
-            for e in (reg.lower, reg.upper):
-                piece = e.frozen(t) if e is not None else None
-                if piece is not None:
-                    pieces.append(piece)
+        for e in edges:
+            piece = e.frozen(t) if e is not None else None
+            if piece is not None:
+                pieces.append(piece)
         # (x, rank, h): where two sources give a point, a piece being frozen right
         # now wins over a stale node of the pile (the bed at a silo's far wall).
         pts = []
@@ -52,7 +66,7 @@ class StateView:
                     pts.append((x, 0, h))
         for x in (a, b):
             if np.isfinite(x):
-                pts.append((x, 1, self._static_value(static, regions, x, t)))
+                pts.append((x, 1, self._static_value_at(static, edges, x, t)))
         pts.sort()
         out = []
         for x, _, h in pts:
@@ -61,7 +75,7 @@ class StateView:
         return out
 
     def _static_foot(self, static, regions, t, below: float) -> float | None:
-        pts = self._static_points(static, regions, -np.inf, below, t)
+        pts = self._static_points(static, gap_edges(regions, 0), -np.inf, below, t)
         for i, (x, h) in enumerate(pts):
             if h > 1e-14:
                 return pts[i - 1][0] if i > 0 else x
@@ -138,11 +152,12 @@ class StateView:
         st, regions = s.static, s.regions
         pts = []  # (x, r left, r right, h left, h right)
         left = -np.inf
-        for reg in regions:
+        for j, reg in enumerate(regions):
             xl = reg.lower.x(t)
+            gap = gap_edges(regions, j)
             pts += [
                 (x, 0.0, 0.0, h, h)
-                for x, h in self._static_points(st, regions, left, xl, t)
+                for x, h in self._static_points(st, gap, left, xl, t)
                 if x < xl
             ]
             xu = 0.0 if reg.upper is None else reg.upper.x(t)
@@ -154,9 +169,9 @@ class StateView:
                 ra = max(self._r_at(seg, a, t), 0.0)
                 h_a = seg.h.at(a, t)
                 if i == 0 and reg.lower.mode == "cliff":
-                    h_left = self._static_value(st, regions, a, t)
+                    h_left = self._static_value_at(st, gap, a, t)
                 elif i == 0 and reg.lower.mode != "far wall":
-                    h_a = self._static_value(st, regions, a, t)
+                    h_a = self._static_value_at(st, gap, a, t)
                 pts.append((a, r_left, ra, h_a if h_left is None else h_left, h_a))
                 r_left = max(self._r_at(seg, b, t), 0.0)
                 h_left = seg.h.at(b, t)
@@ -166,7 +181,9 @@ class StateView:
         if left < 0.0:
             pts += [
                 (x, 0.0, 0.0, h, h)
-                for x, h in self._static_points(st, regions, left, 0.0, t)
+                for x, h in self._static_points(
+                    st, gap_edges(regions, len(regions)), left, 0.0, t
+                )
                 if x > left
             ]
         if not pts:

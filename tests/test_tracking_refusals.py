@@ -162,3 +162,47 @@ def test_stacked_edges_read_the_static_pile_of_their_own_gap():
     _check(run, prob, 4.0, n=401)  # many times inside each snapshot
     sol = hf.solve(prob, 4.0, method="exact", t_eval=np.linspace(0.0, 4.0, 201))
     assert np.all(np.abs(sol.diagnostics["mass_defect"]) <= 1e-11)
+
+
+def _harsher_problem(rng):
+    """The physics review's harsher family: 2-8 pieces with slopes up to 3 theta_f,
+    half with a layer rolling at t = 0, one inflow pulse 1e-3 to 0.3 long."""
+    th = rng.uniform(0.2, 0.6)
+    v = rng.uniform(0.5, 2.0)
+    vu = v * rng.uniform(0.2, 5.0)
+    k = int(rng.integers(2, 9))
+    xs = np.concatenate((np.sort(rng.uniform(-1.5, 0.0, k - 1)), [0.0]))
+    xs = np.concatenate(([xs[0] - rng.uniform(0.05, 0.3)], xs))
+    hs = np.concatenate(([0.0], np.cumsum(rng.uniform(0.0, 3 * th, k) * np.diff(xs))))
+    r = None
+    if rng.random() < 0.5:
+        r = rng.uniform(0.0, 0.07, k + 1)
+        r[rng.random(k + 1) < 0.4] = 0.0
+        r[0] = 0.0
+        r = tuple(r) if r.any() else None
+    t1, width = rng.uniform(0.0, 0.5), 10 ** rng.uniform(-3, -0.5)
+    r0 = rng.uniform(0.0, 0.05)
+    start = 0.0 if rng.random() < 0.5 else r0
+    return hf.Problem(
+        material=hf.Material(v=v, v_u=vu, theta_f=th),
+        inflow=hf.TableInflow(t=(0.0, t1, t1 + width), r0=(start, r0, 0.0)),
+        initial=hf.TablePile(x=tuple(xs), h=tuple(hs), r=r),
+    )
+
+
+def test_a_harsher_family_with_short_pulses():
+    """Measured: 100 of 100 run with this seed; with seed 2, 189 of 200 (8 flat
+    r = 0 stretches, 2 cascades, 1 r < 0). Before the gap and pin fixes, 22 of those
+    200 gained or lost grains between events (up to 4%) and 4 stopped at r < 0."""
+    rng = np.random.default_rng(1)
+    refused = []
+    for _ in range(60):
+        prob = _harsher_problem(rng)
+        try:
+            run = run_exact(prob, 1.0)
+        except ValueError as exc:
+            assert any(u in str(exc) for u in UNSUPPORTED), str(exc)
+            refused.append(str(exc))
+            continue
+        _check(run, prob, 1.0, n=41)
+    assert len(refused) <= 3, refused

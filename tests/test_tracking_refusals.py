@@ -191,9 +191,9 @@ def _harsher_problem(rng):
 
 
 def test_a_harsher_family_with_short_pulses():
-    """Measured: 100 of 100 run with this seed; with seed 2, 189 of 200 (8 flat
-    r = 0 stretches, 2 cascades, 1 r < 0). Before the gap and pin fixes, 22 of those
-    200 gained or lost grains between events (up to 4%) and 4 stopped at r < 0."""
+    """Measured: 100 of 100 run with this seed; with seed 2, 190 of 200 (9 flat
+    r = 0 stretches, 1 cascade). Before the gap and pin fixes, 22 of those 200
+    gained or lost grains between events (up to 4%) and 4 stopped at r < 0."""
     rng = np.random.default_rng(1)
     refused = []
     for _ in range(60):
@@ -206,3 +206,25 @@ def test_a_harsher_family_with_short_pulses():
             continue
         _check(run, prob, 1.0, n=41)
     assert len(refused) <= 3, refused
+
+
+def test_an_edge_one_ulp_inside_a_frozen_piece_keeps_its_pin():
+    """As D1, but the lower edge arrives 1 ulp inside the piece the tail below froze
+    (x = -0.05899845944232874 against the node at ...873): the piece removed the pin
+    and the merge the piece's end, and r < 0 stopped the run at t = 0.6131."""
+    prob = hf.Problem(
+        material=hf.Material(
+            v=0.5034592989517672, v_u=0.8301332714730846, theta_f=0.3969735957527739
+        ),
+        inflow=hf.TableInflow(
+            t=(0.0, 0.49934132309758916, 0.5015533111164824),
+            r0=(0.0, 0.01248575899699534, 0.0),
+        ),
+        initial=hf.TablePile(
+            x=(-0.616636047543752, -0.42502757861345053, -0.40544240761519124, 0.0),
+            h=(0.0, 0.03142500175056788, 0.03663837476450559, 0.49657133308015816),
+            r=(0.0, 0.026135463846023985, 0.0, 0.010160539713716906),
+        ),
+    )
+    run = run_exact(prob, 1.0)
+    _check(run, prob, 1.0, n=101)

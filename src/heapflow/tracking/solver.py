@@ -484,9 +484,18 @@ class ExactRun(EdgeRules, StateView):
     def _settle_static(self, static: Static, regions, t: float) -> Static:
         """Write the frozen pieces in; keep static nodes only outside the regions."""
         # Pin the pile ahead of each lower edge first: the stale node that anchors
-        # the piece ahead may lie where a tail has frozen new grains since.
+        # the piece ahead may lie where a tail has frozen new grains since. An edge
+        # within round-off of a node is pinned at the node: the end of the piece a
+        # tail below has frozen up to it (an edge 1 ulp inside that piece lost its
+        # pin to the piece, and the piece's end to the merge).
+        tol = 1e-12 * self.scale_x
+        pins = []
         for reg in regions:
             xl = min(reg.lower.x(t), 0.0)  # a cliff may reach the wall in round-off
+            near = [x for x in static.x if abs(x - xl) <= tol]
+            if near and reg.lower.mode != "far wall":
+                xl = min(near, key=lambda x: abs(x - xl))
+            pins.append(xl)
             hl = static.value(xl)
             if reg.lower.mode == "far wall":
                 hl = reg.segments[0].h.at(xl, t)  # the bed beyond does not count
@@ -495,7 +504,7 @@ class ExactRun(EdgeRules, StateView):
                 + [(xl, hl)]
             )
             static = Static(tuple(p[0] for p in pts), tuple(p[1] for p in pts))
-        pins = tuple(min(reg.lower.x(t), 0.0) for reg in regions)
+        pins = tuple(pins)
         for reg in regions:
             for e in (reg.lower, reg.upper):
                 piece = e.frozen(t) if e is not None else None
@@ -505,8 +514,7 @@ class ExactRun(EdgeRules, StateView):
                         hb = ha + (hb - ha) * (0.0 - xa) / (xb - xa)
                         xb = 0.0
                     static = static.with_piece(xa, ha, xb, hb, merge=True, keep=pins)
-        for reg in regions:
-            xl = min(reg.lower.x(t), 0.0)
+        for reg, xl in zip(regions, pins, strict=True):
             xu = 0.0 if reg.upper is None else reg.upper.x(t)
             ends = [(xl, static.value(xl))]
             if reg.upper is not None:  # under a region at the wall nothing is static

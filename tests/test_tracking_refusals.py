@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 import heapflow as hf
+from exact_checks import grid_l1_h_against
 from heapflow.tracking import run_exact
 from heapflow.tracking.state import Static
 
@@ -191,9 +192,10 @@ def _harsher_problem(rng):
 
 
 def test_a_harsher_family_with_short_pulses():
-    """Measured: 100 of 100 run with this seed; with seed 2, 190 of 200 (9 flat
-    r = 0 stretches, 1 cascade). Before the gap and pin fixes, 22 of those 200
-    gained or lost grains between events (up to 4%) and 4 stopped at r < 0."""
+    """Measured: 100 of 100 run with this seed, 200 of 200 with seeds 2 and 3.
+    Before the gap, pin, tail and inflow-break fixes, 22 of the 200 of seed 2 gained
+    or lost grains between events (up to 4%), 4 stopped at r < 0, 8 at a flat
+    r = 0 stretch and 2 in a cascade."""
     rng = np.random.default_rng(1)
     refused = []
     for _ in range(60):
@@ -205,7 +207,7 @@ def test_a_harsher_family_with_short_pulses():
             refused.append(str(exc))
             continue
         _check(run, prob, 1.0, n=41)
-    assert len(refused) <= 3, refused
+    assert len(refused) <= 1, refused
 
 
 def test_an_edge_one_ulp_inside_a_frozen_piece_keeps_its_pin():
@@ -228,3 +230,57 @@ def test_an_edge_one_ulp_inside_a_frozen_piece_keeps_its_pin():
     )
     run = run_exact(prob, 1.0)
     _check(run, prob, 1.0, n=101)
+
+
+def test_a_tail_that_catches_a_jump_of_r_becomes_a_jump():
+    """A q node carries a jump of r down to r = 0 (the layer's real upper end) and
+    the tail behind it, faster than v, catches it: the tail is then a jump of r at
+    v. It was refused as a flat r = 0 stretch (r_x > 0 at an r = 0 tail); it was 9
+    of the 10 refusals of the harsher family's 200 cases (seed 2). The grid
+    converges to it at first order (measured 4.7e-4, 2.3e-4, 1.2e-4, 6.2e-5 of
+    L1(h)/M_h for dx = 4e-3 ... 5e-4)."""
+    prob = hf.Problem(
+        material=hf.Material(
+            v=1.7361817367624555, v_u=6.567195642279979, theta_f=0.5308275061432579
+        ),
+        inflow=hf.TableInflow(
+            t=(0.0, 0.3658417627730175, 0.37085103191306273),
+            r0=(0.0, 0.04045108657246992, 0.0),
+        ),
+        initial=hf.TablePile(
+            x=(-1.639960113956926, -1.4288897594094452, -0.8364511873425661, 0.0),
+            h=(0.0, 0.008635492764392138, 0.0896234212656845, 0.6345895208079313),
+            r=(0.0, 0.0, 0.012191005530250806, 0.05587084622269213),
+        ),
+    )
+    run = run_exact(prob, 1.0)  # refused at t = 0.4461 before
+    _check(run, prob, 1.0, n=101)
+    _, h = run.state(1.0)
+    mass = h.integral(h.x[0], 0.0)
+    errors, order = grid_l1_h_against(h, prob, 1.0, (4e-3, 2e-3))
+    assert errors[1] / mass <= 5e-4 and order >= 0.85, (errors, order)
+
+
+def test_an_event_at_the_inflow_stop_to_round_off_does_not_restart_pouring():
+    """An event 3e-15 before the inflow's last break (its stop): r0 there
+    interpolated to 1e-17, above the 'no inflow' threshold, with the slope after the
+    break (0): a jump front restarted at the wall at every event, 400 events in one
+    instant ("a cascade of breaks"). At a break to round-off r0 is the break's."""
+    prob = hf.Problem(
+        material=hf.Material(
+            v=0.5118559019335431, v_u=0.4392866831477881, theta_f=0.3609929022330881
+        ),
+        inflow=hf.TableInflow(
+            t=(0.0, 0.468583066686851, 0.5292246409188129),
+            r0=(0.00023852362668637107, 0.00023852362668637107, 0.0),
+        ),
+        initial=hf.TablePile(
+            x=(-1.4812972095193133, -1.3551986353753795, -1.3209156335246413,
+               -0.683570400488072, 0.0),
+            h=(0.0, 0.04164818951702436, 0.07545774084051408, 0.3981789417037671,
+               0.4824105098773047),
+        ),
+    )  # fmt: skip
+    run = run_exact(prob, 1.0)
+    _check(run, prob, 1.0, n=101)
+    assert len(run.events) < 100

@@ -95,9 +95,12 @@ class EdgeRules:
         xu = up.x(t)
         hx = seg.h.sx
         r_x = seg.q.sx - self.k * hx
-        jumping = up.mode == "tail jump" and self._r_at(seg, xu, t) > 1e-12 * (
-            self.scale_v + abs(seg.q.at(xu, t))
-        )
+        r_up = self._r_at(seg, xu, t)
+        scale = self.scale_v + abs(seg.q.at(xu, t))
+        # A jump of r at the tail: its own (an eroding tail), or one a q node brought
+        # up to it (a tail that caught a q node carrying a jump down to r = 0: the
+        # jump was the layer's real upper end).
+        jumping = r_up > (1e-12 if up.mode == "tail jump" else 1e-9) * scale
         if hx > self.th * (1 + 1e-9) or jumping:
             # Where the layer erodes, r grows along every characteristic that leaves
             # the tail, while the static pile above feeds nothing: the last grain

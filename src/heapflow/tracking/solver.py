@@ -122,6 +122,11 @@ class ExactRun(EdgeRules, StateView):
         ts, rs = inflow.t, inflow.r0
         r = float(np.interp(t, ts, rs))
         i = bisect.bisect_right(ts, t + 1e-14 * (1.0 + t))
+        if i > 0 and abs(t - ts[i - 1]) <= 1e-14 * (1.0 + t):
+            # At a break to round-off: its own value, to go with the slope after it
+            # (r0 = 1e-17 left from interpolating 3e-15 before a stop restarted a
+            # layer at the wall at every event: a cascade).
+            r = float(rs[i - 1])
         if i == 0 or i >= len(ts):
             return r, 0.0
         return r, (rs[i] - rs[i - 1]) / (ts[i] - ts[i - 1])

@@ -38,7 +38,8 @@ from ..params import (
     TableInflow,
 )
 from ..physics import layer_width
-from .edges import UNSUPPORTED, EdgeRules
+from .edges import STEP, UNSUPPORTED, EdgeRules
+from .sample import Sampler
 from .state import Edge, Lin, Node, Region, Segment, Static, rolling_h, rolling_q
 from .view import Snapshot, StateView
 
@@ -121,6 +122,11 @@ class ExactRun(EdgeRules, StateView):
         ts, rs = inflow.t, inflow.r0
         r = float(np.interp(t, ts, rs))
         i = bisect.bisect_right(ts, t + 1e-14 * (1.0 + t))
+        if i > 0 and abs(t - ts[i - 1]) <= 1e-14 * (1.0 + t):
+            # At a break to round-off: its own value, to go with the slope after it
+            # (r0 = 1e-17 left from interpolating 3e-15 before a stop restarted a
+            # layer at the wall at every event: a cascade).
+            r = float(rs[i - 1])
         if i == 0 or i >= len(ts):
             return r, 0.0
         return r, (rs[i] - rs[i - 1]) / (ts[i] - ts[i - 1])
@@ -180,6 +186,7 @@ class ExactRun(EdgeRules, StateView):
                     f"before t = {t!r}; raise max_events or shorten t_end"
                 )
             self._record(t, static, regions)
+            self._check_event_budget(t)
             # A cascade: hundreds of events in a vanishing time (nodes multiplying
             # at one point) would otherwise run on to max_events, slowly.
             window = 400
@@ -215,6 +222,39 @@ class ExactRun(EdgeRules, StateView):
                 tol = 1e-9 * extent  # no progress in floating point: below round-off
             t = t_next
             static, regions = self._handle(t, static, regions, tol)
+
+    def _pours_for_ever(self) -> bool:
+        """True if grains are still poured at t_end (r0(t_end) > 0)."""
+        inflow = self.inflow
+        if isinstance(inflow, TableInflow):
+            return inflow.r0[-1] > 0.0
+        if isinstance(inflow, LinearInflow):
+            return inflow.v0 > 0.0
+        return inflow.r0 > 0.0
+
+    def _check_event_budget(self, t: float) -> None:
+        """Refuse early a run that max_events cannot finish.
+
+        While grains are poured the pile keeps growing: an open pile's foot moves
+        like sqrt(t) and lays a layer of fixed width per few events (case (i): 67
+        events by t = 200, 4,000 by t = 7.4e5), a silo's rises at a constant rate
+        (events grow like t). So events grow at least like sqrt(t), and n events by t
+        need at least n sqrt(t_end / t) by t_end. Checked at 2,000, 4,000, 8,000, ...
+        events (past the initial pile's transients), refused only when that bound
+        exceeds max_events tenfold: t_end = 1e12 for case (i) ran for 33 s before
+        max_events stopped it.
+        """
+        n = len(self.snapshots)
+        if n < 2000 or n & (n - 1) or t <= 0.0 or not self._pours_for_ever():
+            return
+        need = n * math.sqrt(self.t_end / t)
+        if need > 10 * self.max_events:
+            raise ValueError(
+                f"method='exact': t_end = {self.t_end!r} needs about {need:.1e} events "
+                f"or more ({n} by t = {t:.3g}; while grains are poured they grow at "
+                f"least like sqrt(t)), more than max_events = {self.max_events}; "
+                "raise max_events or shorten t_end"
+            )
 
     def _initial_regions(self, static: Static):
         """Rolling regions of a layer already rolling at t = 0 (``TablePile.r``).
@@ -310,7 +350,8 @@ class ExactRun(EdgeRules, StateView):
             c = self._start_speed(hs, dr0)
             if c is None:
                 raise ValueError(
-                    f"method='exact': no jumpless front can leave the wall at t = {t!r}"
+                    "method='exact': no jumpless front can leave the wall at t = "
+                    f"{t!r} (the front condition has no root in (0, v]), " + UNSUPPORTED
                 )
             h = self._born_h(hv, hs, 0.0, t, c)
             edge = Edge(0.0, t, -c, "advancing", hv)
@@ -448,9 +489,18 @@ class ExactRun(EdgeRules, StateView):
     def _settle_static(self, static: Static, regions, t: float) -> Static:
         """Write the frozen pieces in; keep static nodes only outside the regions."""
         # Pin the pile ahead of each lower edge first: the stale node that anchors
-        # the piece ahead may lie where a tail has frozen new grains since.
+        # the piece ahead may lie where a tail has frozen new grains since. An edge
+        # within round-off of a node is pinned at the node: the end of the piece a
+        # tail below has frozen up to it (an edge 1 ulp inside that piece lost its
+        # pin to the piece, and the piece's end to the merge).
+        tol = 1e-12 * self.scale_x
+        pins = []
         for reg in regions:
             xl = min(reg.lower.x(t), 0.0)  # a cliff may reach the wall in round-off
+            near = [x for x in static.x if abs(x - xl) <= tol]
+            if near and reg.lower.mode != "far wall":
+                xl = min(near, key=lambda x: abs(x - xl))
+            pins.append(xl)
             hl = static.value(xl)
             if reg.lower.mode == "far wall":
                 hl = reg.segments[0].h.at(xl, t)  # the bed beyond does not count
@@ -459,6 +509,7 @@ class ExactRun(EdgeRules, StateView):
                 + [(xl, hl)]
             )
             static = Static(tuple(p[0] for p in pts), tuple(p[1] for p in pts))
+        pins = tuple(pins)
         for reg in regions:
             for e in (reg.lower, reg.upper):
                 piece = e.frozen(t) if e is not None else None
@@ -467,9 +518,8 @@ class ExactRun(EdgeRules, StateView):
                     if xb > 0.0:
                         hb = ha + (hb - ha) * (0.0 - xa) / (xb - xa)
                         xb = 0.0
-                    static = static.with_piece(xa, ha, xb, hb, merge=True)
-        for reg in regions:
-            xl = min(reg.lower.x(t), 0.0)
+                    static = static.with_piece(xa, ha, xb, hb, merge=True, keep=pins)
+        for reg, xl in zip(regions, pins, strict=True):
             xu = 0.0 if reg.upper is None else reg.upper.x(t)
             ends = [(xl, static.value(xl))]
             if reg.upper is not None:  # under a region at the wall nothing is static
@@ -643,7 +693,8 @@ class ExactRun(EdgeRules, StateView):
                         ):
                             raise ValueError(
                                 f"method='exact': at t = {t!r} a tail meets the cliff "
-                                "a far wall sent uphill, " + UNSUPPORTED
+                                "a far wall sent uphill (an edge at a step of h: no "
+                                "front condition covers it), " + UNSUPPORTED
                             )
                         return False  # the cliff reached the wall or met the tail
                     if up is not None:
@@ -658,8 +709,7 @@ class ExactRun(EdgeRules, StateView):
                     if abs(dh) > 1e-9 * (self.scale_v + abs(segs[j].h.at(xn, t))):
                         raise ValueError(
                             f"method='exact': at t = {t!r}, x = {xn!r} an edge of the "
-                            "rolling layer meets a step of h (in a silo: the one the "
-                            "far wall sends uphill), " + UNSUPPORTED
+                            "rolling layer " + STEP + UNSUPPORTED
                         )
                 if i == 0:
                     node = nodes.pop(0)
@@ -691,7 +741,14 @@ class ExactRun(EdgeRules, StateView):
         return True
 
     def _drained(self, w, t) -> bool:
-        """True if r is zero (to round-off) everywhere in the region."""
+        """True if r is zero (to round-off) everywhere in the region.
+
+        Zero relative to the region's own q, or, for a sliver (narrower than 1e-9 of
+        the pile), relative to the problem's scale: a region whose tail is about to
+        catch its lower edge at the foot of the pile, where h, hence q, is itself
+        near zero (the tail rule then met r_x > 0 at r ~ 1e-15 and refused it as a
+        flat r = 0 stretch).
+        """
         lo, segs, nodes, up = w
         xs = [lo.x(t)] + [n.x(t) for n in nodes] + [up.x(t)]
         vals = [self._r_at(segs[0], xs[0], t)]
@@ -700,7 +757,13 @@ class ExactRun(EdgeRules, StateView):
         scale = (
             max(abs(sg.q.at(x, t)) for sg, x in zip(segs, xs, strict=False)) + 1e-300
         )
-        return max(vals) <= 1e-10 * scale
+        if max(vals) <= 1e-10 * scale:
+            return True
+        width = max(xs[-1] - xs[0], 0.0)
+        return (
+            max(abs(v) for v in vals) <= 1e-12 * self.scale_v
+            and width <= 1e-9 * self.scale_x
+        )
 
     def _freeze_region(self, static: Static, w, t) -> Static:
         """Write the static h of a region that stops rolling into the static pile."""
@@ -742,8 +805,7 @@ class ExactRun(EdgeRules, StateView):
                 ):
                     raise ValueError(
                         f"method='exact': at t = {t!r}, x = {x!r} an edge of the "
-                        "rolling layer meets a step of h (in a silo: the one the far "
-                        "wall sends uphill), " + UNSUPPORTED
+                        "rolling layer " + STEP + UNSUPPORTED
                     )
             self.events.append(Event(t=t, x=a, kind=EventKind.ROLLING_CLOSES))
             piece = (a, seg.h.at(a, t), b, seg.h.at(b, t))
@@ -799,8 +861,7 @@ class ExactRun(EdgeRules, StateView):
                 if abs(h_l - h_r) > 1e-9 * (self.scale_v + abs(h_l)):
                     raise ValueError(
                         f"method='exact': at t = {t!r}, x = {x!r} an edge of the "
-                        "rolling layer meets a step of h (in a silo: the one the far "
-                        "wall sends uphill), " + UNSUPPORTED
+                        "rolling layer " + STEP + UNSUPPORTED
                     )
                 # Where r jumps at the node, the side that is not dry keeps its
                 # jump: a tail or a front that moves with it at v.
@@ -874,22 +935,16 @@ def solve_exact(problem: Problem, t_end: float, t_eval=None, nx: int = 401, **op
     cpu = time.process_time()
     run = ExactRun(problem, t_end, **options)
     te = np.linspace(0.0, t_end, 101) if t_eval is None else np.asarray(t_eval, float)
-    fronts = np.array([run.front(t) for t in te])
+    # All output times at once, snapshot by snapshot (tracking/sample.py).
+    sampler = Sampler(run, te)
+    fronts = sampler.front
     x_min = min(float(np.min(fronts)), min(problem.initial_profile()[0]))
     x_min = x_min * 1.05 if x_min < 0 else -1.0
     if run.x_wall is not None:
         x_min = max(x_min, run.x_wall)  # nothing lies beyond a silo's far wall
     x = np.linspace(x_min, 0.0, nx)
-    r = np.empty((te.size, nx))
-    h = np.empty((te.size, nx))
-    total = np.empty(te.size)
-    wall = np.empty(te.size)
-    for i, t in enumerate(te):
-        rp, hp = run.state(float(t))
-        r[i] = rp(x)
-        h[i] = hp(x)
-        total[i] = rp.integral(x_min, 0.0) + hp.integral(x_min, 0.0)
-        wall[i] = hp(0.0)
+    samples = sampler.on(x)
+    r, h, total, wall = samples.r, samples.h, samples.total, samples.wall
     poured = problem.initial_mass() + problem.poured(te)
     events = tuple(e for e in run.events if e.t <= t_end * (1 + END_RTOL))
     scale = max(float(np.max(np.abs(poured))), 1e-300)

@@ -1,5 +1,5 @@
-"""docs/errata.md: every "ERRATA n" cited anywhere has an entry, every entry names tests
-that exist, and the two entries with no closed-form test of their own are checked here."""
+"""docs/errata.md: every "ERRATA n" cited anywhere has an entry, every entry names
+tests that exist, and the two entries without a closed-form test are checked here."""
 
 from __future__ import annotations
 

@@ -378,7 +378,8 @@ def render_html(
         out.append("</ul>")
     out.append("<h2>Headline numbers</h2>")
     out.append(
-        "<p>Closed form: the formulas of the paper (with the corrections of docs/errata.md). Exact / grid: "
+        "<p>Closed form: the formulas of the paper (with the corrections of "
+        "docs/errata.md). Exact / grid: "
         "read off runs of <code>heapflow.solve(..., method=...)</code> without "
         "using the closed forms; the last column says how (the notes below the "
         f"table). {DASH}: the solver is not available or the number cannot be "

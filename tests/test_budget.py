@@ -144,7 +144,9 @@ def test_the_estimate_bounds_what_an_exact_solve_allocates():
     peak = _peak_of(
         lambda: hf.solve(hf.Problem(), 1.0, method="exact", t_eval=t_eval, nx=2000)
     )
-    need = budget.estimate_solve(n_t=1001, n_x=2000, n_series=1001)
+    need = budget.estimate_solve(
+        n_t=1001, n_x=2000, n_series=1001, solver=budget.EXACT_SAMPLING_BYTES
+    )
     assert peak < need - budget.BASE_BYTES, (peak / 2**20, need / 2**20)
 
 

@@ -43,6 +43,7 @@ __all__ = [
     "BASE_BYTES",
     "BUDGET_BYTES",
     "CONFIG_KEYS",
+    "EXACT_SAMPLING_BYTES",
     "FIGURE_BYTES",
     "SAMPLE_BYTES",
     "Command",
@@ -67,6 +68,10 @@ FIGURE_BYTES = 320 * 2**20
 #: row, and the work arrays of ``diagnostics.kinks`` (20001 output times x 48 cells
 #: of the grid: 1 KiB x 20001 is 1.3 x what is allocated beyond the fields).
 SAMPLE_BYTES = 1024
+#: The exact solver's sampling while it fills r and h [bytes]: its blocks of
+#: ``tracking.sample.CHUNK_VALUES`` values and their work arrays (measured: 11 MiB
+#: beyond the two fields on 1001 output times x 2000 points).
+EXACT_SAMPLING_BYTES = 32 * 2**20
 
 
 #: The names of the inputs to reduce in :func:`heapflow.solve`'s message.

@@ -13,7 +13,7 @@ import numpy as np
 
 from ._checks import check_number as _check_number
 from ._checks import check_times as _check_times
-from .budget import check_solve
+from .budget import EXACT_SAMPLING_BYTES, check_solve
 from .params import Problem
 from .solution import Solution
 
@@ -63,7 +63,14 @@ def _check_exact_memory(solve_exact, te, options) -> None:
     n_t = 101 if te is None else te.size
     nx = options.get("nx", inspect.signature(solve_exact).parameters["nx"].default)
     if isinstance(nx, int | np.integer) and not isinstance(nx, bool) and nx >= 2:
-        check_solve(method="exact", n_t=n_t, n_x=int(nx), n_series=n_t, transient=2)
+        check_solve(
+            method="exact",
+            n_t=n_t,
+            n_x=int(nx),
+            n_series=n_t,
+            solver=EXACT_SAMPLING_BYTES,
+            transient=2,
+        )
 
 
 def solve(

@@ -37,6 +37,10 @@ VECTOR_MIN = 4
 #: temporaries stay in the cache (whole 2001 x 402 arrays took 10x longer).
 CHUNK = 32_768
 
+#: Output values (rows x points) of one block of :meth:`Sampler.on`: its
+#: temporaries (r and h of the block) are then at most 4 MiB, whatever the output.
+CHUNK_VALUES = 2**18
+
 
 @dataclass(frozen=True, slots=True)
 class Samples:
@@ -124,16 +128,22 @@ class Sampler:
         wall = np.empty(nt)
         xq = np.append(x, 0.0)
         lo = float(x[0])
+        # Rows are evaluated a block at a time, so that the temporaries stay a small
+        # fraction of the outputs r and h (the memory budget counts those two).
+        block = max(1, CHUNK_VALUES // xq.size)
         for width, parts in self._buckets.items():
-            rows = np.concatenate([p[0] for p in parts])
-            x2, r2, h2 = (
+            rows_all = np.concatenate([p[0] for p in parts])
+            nodes_all = [
                 np.concatenate([_pad(p[1][i], width) for p in parts]) for i in range(3)
-            )
-            rv, hv = _evaluate(x2, (r2, h2), xq)
-            r[rows] = rv[:, :-1]
-            h[rows] = hv[:, :-1]
-            wall[rows] = hv[:, -1]
-            total[rows] = _integral(x2, r2, lo, 0.0) + _integral(x2, h2, lo, 0.0)
+            ]
+            for a in range(0, rows_all.size, block):
+                rows = rows_all[a : a + block]
+                x2, r2, h2 = (n[a : a + block] for n in nodes_all)
+                rv, hv = _evaluate(x2, (r2, h2), xq)
+                r[rows] = rv[:, :-1]
+                h[rows] = hv[:, :-1]
+                wall[rows] = hv[:, -1]
+                total[rows] = _integral(x2, r2, lo, 0.0) + _integral(x2, h2, lo, 0.0)
         return Samples(r=r, h=h, total=total, wall=wall, front=self.front)
 
 

@@ -24,7 +24,8 @@ def test_empty_table(capsys):
     for n in range(1, 6):
         assert f"t{n} " in out
         assert f"{float(sol.event_time(n)):.10g}" in out
-    assert "layer_width" in out and "v0_star" in out
+    # v0* is the critical rate of case (i'): not a number of case (i).
+    assert "layer_width" in out and "v0_star" not in out
 
 
 def test_critical_json_matches_the_library(capsys):
@@ -60,9 +61,7 @@ def test_linear_json(capsys):
     [
         (["exact", "empty", "--r0", "0.1", "--v", "-1"], "Material.v = -1.0"),
         (["exact", "empty", "--r0", "0.1", "--theta-f", "0"], "Material.theta_f = 0.0"),
-        (["exact", "empty"], "--r0 is required"),
-        (["exact", "linear", "--r0", "0.1"], "--v0 is required"),
-        (["exact", "critical", "--r0", "0.1"], "--d is required"),
+        (["exact", "linear", "--r0", "0.1"], "takes --v0 only"),
         (
             ["exact", "critical", "--r0", "0.1", "--d", "-2"],
             "--d = -2.0; allowed: a finite",

@@ -23,8 +23,62 @@ class CliError(Exception):
 
 
 class _Parser(argparse.ArgumentParser):
+    def __init__(self, *args, **kwargs) -> None:
+        kwargs.setdefault("formatter_class", _Help)
+        super().__init__(*args, **kwargs)
+
     def error(self, message: str):  # argparse's own errors: one line, exit 2
         raise CliError(message)
+
+
+class _Help(argparse.HelpFormatter):
+    """Help that shows each option's default, except where it has none.
+
+    argparse's ``ArgumentDefaultsHelpFormatter`` also prints "(default: None)" and
+    "(default: False)" for options without a value of their own; those say nothing.
+    """
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        default = action.default
+        if (
+            "%(default)" in text
+            or "(default" in text
+            or default is None
+            or default is False
+            or default == []
+            or default is argparse.SUPPRESS
+            or not action.option_strings
+        ):
+            return text
+        return text + " (default: %(default)s)"
+
+
+def field_default(cls: type, name: str):
+    """The default of the dataclass field ``cls.name`` (the one source of truth)."""
+    import dataclasses
+
+    for f in dataclasses.fields(cls):
+        if f.name == name:
+            return f.default
+    raise KeyError(f"{cls.__name__} has no field {name!r}")  # pragma: no cover
+
+
+def _progress(args) -> bool:
+    """``--progress``/``--no-progress`` if given, else: is stderr a terminal?"""
+    if args.progress is not None:
+        return bool(args.progress)
+    isatty = getattr(sys.stderr, "isatty", None)
+    return bool(isatty and isatty())
+
+
+def _add_progress(p) -> None:
+    p.add_argument(
+        "--progress",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="show or hide the progress bar (default: shown when stderr is a terminal)",
+    )
 
 
 # ------------------------------------------------------------------------ exact
@@ -39,27 +93,80 @@ def _add_exact(sub) -> None:
             "constant input), 'linear' (case i', r0 = v0 t) or 'critical' (case ii)."
         ),
     )
+    from .params import ConstantInflow, CriticalPile, LinearInflow, Material
+
     p.add_argument("case", choices=("empty", "linear", "critical"))
-    p.add_argument("--v", type=float, default=1.0, help="downhill speed v [L/T]")
     p.add_argument(
-        "--v-u", type=float, default=1.0 / 0.3, help="uphill speed v_u [L/T]"
+        "--v",
+        type=float,
+        default=field_default(Material, "v"),
+        help="downhill speed v [L/T]",
     )
     p.add_argument(
-        "--theta-f", type=float, default=0.5, help="angle of repose, tan [-]"
+        "--v-u",
+        type=float,
+        default=field_default(Material, "v_u"),
+        help="uphill speed v_u [L/T]",
     )
-    p.add_argument("--r0", type=float, help="input thickness r0 [L] (empty, critical)")
-    p.add_argument("--v0", type=float, help="input growth rate v0 [L/T] (linear)")
     p.add_argument(
-        "--d", type=float, help="size of the critical pile d > 0 [L] (critical)"
+        "--theta-f",
+        type=float,
+        default=field_default(Material, "theta_f"),
+        help="angle of repose, tan [-]",
     )
-    p.add_argument("--t-max", type=float, help="last event time to list, > 0 [T]")
+    # None: not given (the cases refuse flags that are not theirs); the default
+    # that applies is the config's, named in the help.
+    p.add_argument(
+        "--r0",
+        type=float,
+        help="input thickness r0 [L] (empty, critical) (default: "
+        f"{field_default(ConstantInflow, 'r0')})",
+    )
+    p.add_argument(
+        "--v0",
+        type=float,
+        help="input growth rate v0 [L/T] (linear) (default: "
+        f"{field_default(LinearInflow, 'v0')})",
+    )
+    p.add_argument(
+        "--d",
+        type=float,
+        help="size of the critical pile d > 0 [L] (critical) (default: "
+        f"{field_default(CriticalPile, 'd')})",
+    )
+    p.add_argument(
+        "--t-max",
+        type=float,
+        help="last event time to list, > 0 [T] (default: t8; 1 for 'linear')",
+    )
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p.set_defaults(func=_run_exact)
 
 
+#: Units of the headline numbers ("-": a slope, a tangent).
+UNITS = {
+    "v": "L/T",
+    "v_u": "L/T",
+    "theta_f": "-",
+    "r0": "L",
+    "v0": "L/T",
+    "d": "L",
+    "layer_width": "L",
+    "layer_thickness": "L",
+    "t1": "T",
+    "t2": "T",
+    "v_d": "L/T",
+    "v0_star": "L/T",
+    "static_slope": "-",
+    "rolling_slope": "-",
+    "motionless_interval": "T",
+    "critical_d": "L",
+}
+
+
 def _exact_report(args) -> dict:
     from . import exact
-    from .params import Material
+    from .params import ConstantInflow, CriticalPile, LinearInflow, Material
 
     material = Material(v=args.v, v_u=args.v_u, theta_f=args.theta_f)
     # t = 0 is a valid time for the library, but an empty listing is no answer.
@@ -90,11 +197,10 @@ def _exact_report(args) -> dict:
         "material": {"v": material.v, "v_u": material.v_u, "theta_f": material.theta_f},
     }
     if args.case == "linear":
-        if args.v0 is None:
-            raise CliError("--v0 is required for the 'linear' case")
         if args.r0 is not None or args.d is not None:
             raise CliError("the 'linear' case takes --v0 only, not --r0 or --d")
-        sol = exact.empty_linear(material, args.v0)
+        v0 = args.v0 if args.v0 is not None else field_default(LinearInflow, "v0")
+        sol = exact.empty_linear(material, v0)
         report["inflow"] = {"v0": sol.v0}
         report["headline"] = {
             "v_d": sol.front_speed,
@@ -105,15 +211,14 @@ def _exact_report(args) -> dict:
         t_max = args.t_max if args.t_max is not None else 1.0
         report["events"] = []
         report["front"] = _intervals(sol.front_intervals(t_max))
-        return report
-    if args.r0 is None:
-        raise CliError(f"--r0 is required for the '{args.case}' case")
+        return _with_units(report)
+    r0 = args.r0 if args.r0 is not None else field_default(ConstantInflow, "r0")
     if args.v0 is not None:
         raise CliError(f"the '{args.case}' case takes --r0, not --v0")
     if args.case == "empty":
         if args.d is not None:
             raise CliError("the 'empty' case takes no --d; use the 'critical' case")
-        sol = exact.empty_constant(material, args.r0)
+        sol = exact.empty_constant(material, r0)
         t_max = args.t_max if args.t_max is not None else float(sol.event_time(8))
         report["inflow"] = {"r0": sol.r0}
         report["headline"] = {
@@ -124,12 +229,10 @@ def _exact_report(args) -> dict:
             "v_d": -float(
                 sol.front_speed(0.5 * (sol.event_time(1) + sol.event_time(3)))
             ),
-            "v0_star": exact.empty_linear(material, 1.0).critical_rate,
         }
     else:
-        if args.d is None:
-            raise CliError("--d is required for the 'critical' case")
-        sol = exact.critical_pile(material, args.r0, args.d)
+        d = args.d if args.d is not None else field_default(CriticalPile, "d")
+        sol = exact.critical_pile(material, r0, d)
         t_max = args.t_max if args.t_max is not None else sol.event_time("t8")
         report["inflow"] = {"r0": sol.r0}
         report["initial"] = {"d": sol.d}
@@ -141,14 +244,30 @@ def _exact_report(args) -> dict:
             "v_d": -float(
                 sol.front_speed(0.5 * (sol.event_time("t1") + sol.event_time("t3-")))
             ),
-            "v0_star": exact.empty_linear(material, 1.0).critical_rate,
         }
     report["events"] = [
         {"label": e.label, "t": e.t, "x": e.x, "kind": e.kind.value}
         for e in sol.events(t_max)
     ]
     report["front"] = _intervals(sol.front_intervals(t_max))
+    return _with_units(report)
+
+
+def _with_units(report: dict) -> dict:
+    """``report`` with ``units``: the unit of every number it names."""
+    names = [
+        *report["material"],
+        *report["inflow"],
+        *report.get("initial", {}),
+        *report["headline"],
+    ]
+    report["units"] = {name: UNITS[name] for name in names}
+    report["units"].update(t="T", x="L", velocity="L/T")
     return report
+
+
+def _with_unit(name: str, value: float, units: dict) -> str:
+    return f"{name}={_fmt(value)} [{units[name]}]"
 
 
 def _intervals(rows) -> list[dict]:
@@ -177,19 +296,18 @@ def _run_exact(args) -> int:
     if args.json:
         print(json.dumps(report, indent=2))
         return 0
+    units = report["units"]
+    given = {**report["material"], **report["inflow"], **report.get("initial", {})}
     out = [
         f"heapflow exact {args.case}: "
-        + ", ".join(f"{k}={_fmt(v)}" for k, v in report["material"].items())
-        + ", "
-        + ", ".join(f"{k}={_fmt(v)}" for k, v in report["inflow"].items())
+        + ", ".join(_with_unit(k, v, units) for k, v in given.items())
     ]
-    if "initial" in report:
-        out[0] += f", d={_fmt(report['initial']['d'])}"
     out.append("")
     out.append("Headline numbers")
     out.append(
         _table(
-            ("quantity", "value"), [(k, _fmt(v)) for k, v in report["headline"].items()]
+            ("quantity", "value", "unit"),
+            [(k, _fmt(v), f"[{units[k]}]") for k, v in report["headline"].items()],
         )
     )
     if report["events"]:
@@ -197,7 +315,7 @@ def _run_exact(args) -> int:
         out.append("Events")
         out.append(
             _table(
-                ("label", "t", "x", "kind"),
+                ("label", "t [T]", "x [L]", "kind"),
                 [
                     (e["label"], _fmt(e["t"]), _fmt(e["x"]), e["kind"])
                     for e in report["events"]
@@ -208,7 +326,7 @@ def _run_exact(args) -> int:
     out.append("Front")
     out.append(
         _table(
-            ("t_start", "t_end", "dx_f/dt", "kind"),
+            ("t_start [T]", "t_end [T]", "dx_f/dt [L/T]", "kind"),
             [
                 (_fmt(f["t_start"]), _fmt(f["t_end"]), _fmt(f["velocity"]), f["kind"])
                 for f in report["front"]
@@ -236,9 +354,9 @@ def _add_paper(sub) -> None:
     p.add_argument(
         "--format",
         default="png",
-        help="comma-separated figure formats: png, pdf, svg (default png)",
+        help="comma-separated figure formats: png, pdf, svg",
     )
-    p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    _add_progress(p)
     p.set_defaults(func=_run_paper)
 
 
@@ -248,9 +366,7 @@ def _run_paper(args) -> int:
 
     # The paper's runs have fixed inputs: nothing for the message to offer.
     with budget.command("heapflow paper", fixed=budget.FIGURE_BYTES, keys={}):
-        out = write_paper(
-            args.out, args.format.split(","), progress=not args.no_progress
-        )
+        out = write_paper(args.out, args.format.split(","), progress=_progress(args))
     print(f"heapflow paper: wrote figures, movies and report.html to {out}/")
     return 0
 
@@ -264,7 +380,12 @@ def _add_config(sub) -> None:
         help="print a complete, commented default config file",
         description="Print the default TOML config of one of the paper's cases.",
     )
-    p.add_argument("--case", choices=("empty", "linear", "critical"), default="empty")
+    p.add_argument(
+        "--case",
+        choices=("empty", "linear", "critical"),
+        default="empty",
+        help="the paper's case whose defaults to print",
+    )
     p.set_defaults(func=_run_config)
 
 
@@ -296,23 +417,27 @@ def _add_run(sub) -> None:
         metavar="SECTION.KEY=VALUE",
         help="override one config value (TOML syntax); may be repeated",
     )
-    p.add_argument("--method", choices=("exact", "grid"), help="override [solver]")
+    p.add_argument(
+        "--method",
+        choices=("exact", "grid"),
+        help="override [solver] method (default: the config's)",
+    )
     p.add_argument("--out", help="output directory (default: <config stem>-run)")
-    p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    _add_progress(p)
     p.set_defaults(func=_run_run)
 
 
 def _run_run(args) -> int:
     from .runner import run
 
-    out = run(
+    result = run(
         args.config,
         args.overrides,
         method=args.method,
         out=args.out,
-        progress=not args.no_progress,
+        progress=_progress(args),
     )
-    print(f"heapflow run: wrote {out}/")
+    print(result.summary())
     return 0
 
 
@@ -330,9 +455,7 @@ def _add_explore(sub) -> None:
             "until Ctrl-C."
         ),
     )
-    p.add_argument(
-        "--port", type=_port, default=5006, help="TCP port (default 5006; 0: any free)"
-    )
+    p.add_argument("--port", type=_port, default=5006, help="TCP port (0: any free)")
     p.add_argument("--show", action="store_true", help="open a browser tab")
     p.set_defaults(func=_run_explore)
 
@@ -403,7 +526,7 @@ def _add_sweep(sub) -> None:
     p.add_argument(
         "--retry-failed", action="store_true", help="recompute runs recorded as failed"
     )
-    p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    _add_progress(p)
     p.set_defaults(func=_run_sweep)
 
 
@@ -421,7 +544,7 @@ def _run_sweep(args) -> int:
         scheduler=args.scheduler,
         workers=args.workers,
         csv=args.csv,
-        progress=not args.no_progress,
+        progress=_progress(args),
         retry_failed=args.retry_failed,
         yes=args.yes,
     )

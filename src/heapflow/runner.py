@@ -15,18 +15,68 @@ import dataclasses
 import shutil
 import sys
 import tempfile
+import time
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from . import budget
 from .config import Config, ConfigError, load_config, to_toml
 from .figures.report import module_exists
 from .outputs import check_out_dir, lock_out_dir, replace_dir
 
-__all__ = ["FIGURE_FILES", "check_method", "prepare", "run"]
+__all__ = ["FIGURE_FILES", "RunResult", "check_method", "prepare", "run"]
 
 FIGURE_FILES = ("profiles.png", "spacetime.png", "slopes.png", "mass.png")
 _MODULES = {"grid": "heapflow.grid.solver", "exact": "heapflow.tracking.solver"}
+
+
+@dataclass(frozen=True, slots=True)
+class RunResult:
+    """What :func:`run` did.
+
+    Attributes
+    ----------
+    out : Path
+        The output directory (the target of a symlinked ``out``).
+    solution : Solution
+        The solution written.
+    files : tuple of str
+        The names of the files written into ``out``.
+    wall_time : float
+        Wall-clock time of the whole run, solve and files [s].
+    """
+
+    out: Path
+    solution: Any
+    files: tuple[str, ...]
+    wall_time: float
+
+    def summary(self) -> str:
+        """A few lines for a person: method, resolution, front, mass, time, files."""
+        import numpy as np
+
+        sol = self.solution
+        if sol.method == "grid":
+            how = f"grid, dx = {sol.options['dx']:.4g} [L]"
+        else:
+            how = f"exact, {len(sol.events)} events"
+        defect = np.asarray(sol.diagnostics["mass_defect"], dtype=float)
+        poured = np.asarray(sol.diagnostics["poured"], dtype=float)
+        # Relative to what was poured (plus the initial pile) at each time; t = 0 of
+        # an empty bed has nothing poured and is left out.
+        some = poured > 0
+        rel = float(np.max(np.abs(defect[some]) / poured[some])) if some.any() else 0.0
+        return "\n".join(
+            [
+                f"heapflow run: {how}, t_end = {sol.t[-1]:.6g} [T]",
+                f"  front at t_end: x_f = {sol.front[-1]:.6g} [L]",
+                f"  mass defect: {rel:.2g} of the grains poured (largest over t)",
+                f"  wall time: {self.wall_time:.3g} s",
+                f"  wrote {self.out}/: " + ", ".join(self.files),
+            ]
+        )
 
 
 def check_method(method: str) -> None:
@@ -78,7 +128,7 @@ def run(
     method: str | None = None,
     out: str | Path | None = None,
     progress: bool = True,
-) -> Path:
+) -> RunResult:
     """Solve the scenario of ``config_path`` and write its files into ``out``.
 
     Parameters
@@ -98,8 +148,9 @@ def run(
 
     Returns
     -------
-    Path
-        The output directory (the target of a symlinked ``out``).
+    RunResult
+        The output directory (the target of a symlinked ``out``), the solution,
+        the files written and the wall time; ``summary()`` says it in a few lines.
 
     Raises
     ------
@@ -108,17 +159,20 @@ def run(
         another heapflow command is writing (:class:`heapflow.outputs.OutputError`);
         raised before anything is written.
     """
+    start = time.perf_counter()
     config, out_dir = prepare(config_path, overrides, method, out)
     with lock_out_dir(out_dir):
         # Again, now that no other heapflow command writes there.
         check_out_dir(out_dir, protect=(config_path,))
-        _solve_and_write(config, config_path, out_dir, progress)
-    return out_dir
+        sol, files = _solve_and_write(config, config_path, out_dir, progress)
+    return RunResult(out_dir, sol, files, time.perf_counter() - start)
 
 
 def _solve_and_write(
     config: Config, config_path: str | Path, out_dir: Path, progress: bool
-) -> None:
+) -> tuple[Any, tuple[str, ...]]:
+    """Solve, write into a temporary directory, move it to ``out_dir``; returns the
+    solution and the names of the files written."""
     from tqdm import tqdm
 
     from .solve import solve
@@ -171,10 +225,12 @@ def _solve_and_write(
         write_figures(sol, config, tmp)
         bar.update(2)
         bar.close()
+        files = tuple(sorted(p.name for p in tmp.iterdir()))
         replace_dir(tmp, out_dir, kind="run")
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
+    return sol, files
 
 
 def write_figures(sol, config: Config, directory: Path) -> list[Path]:

@@ -69,6 +69,17 @@ class Solution:
     stats: Mapping[str, Any] = field(default_factory=dict)
     dense: Callable[[float], tuple[PiecewiseLinear, PiecewiseLinear]] | None = None
 
+    def __repr__(self) -> str:
+        # The dataclass repr printed every array: a screenful for any real run.
+        n_t, n_x = np.shape(self.r) if np.ndim(self.r) == 2 else (len(self.t), 0)
+        t = np.asarray(self.t, dtype=float)
+        span = f"t=[{t[0]:.6g}, {t[-1]:.6g}]" if t.size else "t=[]"
+        message = self.message if len(self.message) <= 80 else self.message[:77] + "..."
+        return (
+            f"<Solution method={self.method!r} {n_t} x {n_x} (n_t x n_x) {span} "
+            f"events={len(self.events)} status={self.status} message={message!r}>"
+        )
+
     @property
     def success(self) -> bool:
         return self.status == 0

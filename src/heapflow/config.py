@@ -695,6 +695,16 @@ def to_toml(config: Config, comments: bool = False) -> str:
             for (tab, key), (example, note) in _OPTIONAL.items():
                 if tab == name and key not in table:
                     lines.append(f"# {key} = {example}  # {note}")
+    if comments and "model" not in to_dict(config):
+        # The paper's model writes no table; shown commented out, every option.
+        lines += ["", "# [model]  # beyond the paper (grid only); uncomment to change"]
+        for f in dataclasses.fields(Model):
+            value = getattr(config.model, f.name)
+            if value is None:
+                example, note = _OPTIONAL[("model", f.name)]
+            else:
+                example, note = _fmt(value), _COMMENTS[("model", f.name)]
+            lines.append(f"# {f.name} = {example}  # {note}")
     return "\n".join(lines) + "\n"
 
 
@@ -735,6 +745,16 @@ _OPTIONAL = {
     ("solver", "cfl"): (
         "0.4",
         "upwind/muscl only: Courant number; default: the solver's",
+    ),
+    ("model", "gamma"): ("1.0", 'with exchange = "thin": rate [1/T], > 0'),
+    ("model", "g"): ("2.0", 'with velocity = "linear": shear rate [1/T], > 0'),
+    ("model", "feed_radius"): (
+        "1.0",
+        'with geometry = "axisymmetric": radius a of the feeding disk [L], > 0',
+    ),
+    ("model", "far_wall"): (
+        "2.0",
+        "silo: a wall at x = -L [L], > 0; absent = open pile",
     ),
 }
 

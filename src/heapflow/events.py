@@ -83,7 +83,8 @@ def paper_labels(events: Sequence, case: str | None) -> list[str]:
     Case (ii) (Fig. 6): the front reaches the foot of the pile at t-1, breaks reach the
     wall at t0, t2-, t2, t4-, ...; the front stops at t1-, t3-, ... and restarts at
     t1, t3, ... A grid run's front and wall kinks are labelled the same way in
-    case (i). Other events, and other cases, get ``""``.
+    case (i). Other events, and other cases, keep their own label (a grid run's
+    ``"front kink n"``, ``"wall kink n"``; ``""`` for most exact events).
     """
     labels = [e.label for e in events]
     if case == "i":

@@ -1231,14 +1231,17 @@ def _centres(n: int, dx: float) -> np.ndarray:
 
 
 def _events(t, front, wall) -> tuple[Event, ...]:
-    """Front and wall-height kinks as events, sorted in time."""
+    """Front and wall-height kinks as events, sorted in time, labelled
+    ``"front kink n"`` and ``"wall kink n"`` (n = 1, 2, ... in time order per kind;
+    :func:`heapflow.events.paper_labels` maps them to the paper's t1, t2, ... in
+    case (i))."""
     out = [
-        Event(t=tk, x=xk, kind=EventKind.FRONT_KINK, label="")
-        for tk, xk in kinks(t, front)
+        Event(t=tk, x=xk, kind=EventKind.FRONT_KINK, label=f"front kink {n}")
+        for n, (tk, xk) in enumerate(kinks(t, front), start=1)
     ]
     out += [
-        Event(t=tk, x=0.0, kind=EventKind.WALL_KINK, label="")
-        for tk, _ in kinks(t, wall)
+        Event(t=tk, x=0.0, kind=EventKind.WALL_KINK, label=f"wall kink {n}")
+        for n, (tk, _) in enumerate(kinks(t, wall), start=1)
     ]
     out.sort(key=lambda e: e.t)
     return tuple(out)

@@ -34,9 +34,11 @@ def test_problem_json_round_trip(problem):
 def test_dataset_has_units_and_dims():
     sol = hf.solve(PROBLEMS[2], 0.5, dx=0.02)
     ds = io.to_dataset(sol)
-    assert set(ds.dims) == {"time", "x", "event"}
+    assert set(ds.dims) == {"time", "x", "event", "nv"}  # nv: the ends of a cell
     for name in list(ds.data_vars) + list(ds.coords):
-        assert "units" in ds[name].attrs and "long_name" in ds[name].attrs, name
+        assert "long_name" in ds[name].attrs, name
+        # CF 7.1: the bounds take the units of their coordinate.
+        assert "units" in ds[name].attrs or ds["x"].attrs["bounds"] == name, name
     assert io.problem_from_json(ds.attrs["problem"]) == PROBLEMS[2]
 
 
@@ -97,12 +99,14 @@ def test_a_callable_inflow_is_saved_as_what_was_poured(tmp_path):
 
 def test_the_cone_is_saved_with_volumes_and_a_radius():
     model = hf.Model(geometry="axisymmetric", feed_radius=0.1)
-    ds = io.to_dataset(hf.solve(hf.Problem(model=model), 0.5))
+    cm = {"length": "cm", "time": "s"}
+    ds = io.to_dataset(hf.solve(hf.Problem(model=model), 0.5), cm)
     for name in ("total", "poured", "mass_defect"):
-        assert ds[name].attrs["units"] == "L^3", name
+        assert ds[name].attrs["units"] == "cm3", name
+    assert ds["front"].attrs["units"] == "cm"
     assert "radius" in ds["front"].attrs["long_name"]
-    planar = io.to_dataset(hf.solve(hf.Problem(), 0.5))
-    assert planar["total"].attrs["units"] == "L^2"
+    planar = io.to_dataset(hf.solve(hf.Problem(), 0.5), cm)
+    assert planar["total"].attrs["units"] == "cm2"
 
 
 def test_save_and_load_name_a_directory_and_an_empty_name(tmp_path):

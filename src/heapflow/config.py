@@ -12,6 +12,8 @@ A config file has one table per dataclass::
     [output]     t_end, times, n_eval                    -> OutputSpec
     [model]      exchange, gamma, velocity, g, geometry,  -> Model (optional; the
                  feed_radius, far_wall                      paper's model if absent)
+    [units]      length, time                            -> UnitsSpec (optional;
+                                                            "1", the model's units)
 
 Unknown keys, wrong types, missing tables, invalid values and a pile beyond
 ``[model] far_wall`` all raise :class:`ConfigError` (a ValueError) with one line
@@ -54,6 +56,7 @@ __all__ = [
     "OutputSpec",
     "OverrideError",
     "SolverSpec",
+    "UnitsSpec",
     "apply_overrides",
     "check_field",
     "config_fields",
@@ -210,6 +213,40 @@ class OutputSpec:
         return np.unique(np.concatenate((grid, np.asarray(self.times, dtype=float))))
 
 
+@dataclass(frozen=True, slots=True, kw_only=True)
+class UnitsSpec:
+    """The units a run's solution.nc names (``[units]``; :mod:`heapflow.io`).
+
+    The equations are dimensionless; the units only label the output (lengths in
+    ``length``, times in ``time``, speeds in length/time, grains per unit width in
+    length^2). They are not part of the :class:`~heapflow.Problem`.
+
+    Parameters
+    ----------
+    length : str
+        A UDUNITS length symbol, one of :data:`heapflow.io.LENGTH_UNITS`; "1": the
+        model's length unit.
+    time : str
+        A UDUNITS time symbol, one of :data:`heapflow.io.TIME_UNITS`; "1": the
+        model's time unit.
+    """
+
+    length: str = "1"
+    time: str = "1"
+
+    def __post_init__(self) -> None:
+        from .io import check_units
+
+        try:
+            check_units({"length": self.length, "time": self.time})
+        except ValueError as exc:
+            raise ValueError(str(exc).replace("units.", "UnitsSpec.", 1)) from None
+
+    def mapping(self) -> dict[str, str]:
+        """``{"length": ..., "time": ...}``, for :func:`heapflow.io.save`."""
+        return {"length": self.length.strip(), "time": self.time.strip()}
+
+
 def _is_num(x) -> bool:
     return isinstance(x, int | float) and not isinstance(x, bool)
 
@@ -227,6 +264,7 @@ class Config:
     solver: SolverSpec = field(default_factory=SolverSpec)
     output: OutputSpec = field(default_factory=OutputSpec)
     model: Model = field(default_factory=Model)
+    units: UnitsSpec = field(default_factory=UnitsSpec)
 
     def __post_init__(self) -> None:
         # The pile against the far wall is checked by Problem, across two tables: do
@@ -286,8 +324,9 @@ _PLAIN: dict[str, tuple[type, dict[str, str]]] = {
             "far_wall": "float?",
         },
     ),
+    "units": (UnitsSpec, {"length": "str", "time": "str"}),
 }
-TABLES = ("material", "inflow", "initial", "solver", "output", "model")
+TABLES = ("material", "inflow", "initial", "solver", "output", "model", "units")
 _REQUIRED = ("material", "inflow", "initial", "output")
 
 
@@ -422,6 +461,7 @@ def from_dict(data: Mapping[str, Any]) -> Config:
         "solver": _build("solver", *_PLAIN["solver"], data.get("solver", {})),
         "output": _build("output", *_PLAIN["output"], data["output"]),
         "model": _build("model", *_PLAIN["model"], data.get("model", {})),
+        "units": _build("units", *_PLAIN["units"], data.get("units", {})),
     }
     return Config(**parts)
 
@@ -433,6 +473,8 @@ def to_dict(config: Config) -> dict[str, dict[str, Any]]:
         obj = getattr(config, name)
         if name == "model" and obj == Model():
             continue  # the paper's model: no table, as in files written before it
+        if name == "units" and obj == UnitsSpec():
+            continue  # the model's units "1": no table
         table: dict[str, Any] = {}
         if name == "inflow":
             table["kind"] = _kind_of(obj, _INFLOW_KINDS)
@@ -727,6 +769,8 @@ _COMMENTS = {
     ("model", "geometry"): '"planar" | "axisymmetric" (cone, rho = a - x), grid only',
     ("model", "feed_radius"): "radius a of the feeding disk [L], > 0",
     ("model", "far_wall"): "silo: a wall at x = -L [L], > 0; absent = open pile",
+    ("units", "length"): 'the unit [L] in solution.nc: "1" (model) | "m" | "cm" | ...',
+    ("units", "time"): 'the unit [T] in solution.nc: "1" (model) | "s" | "min" | ...',
 }
 
 
@@ -762,6 +806,7 @@ def default_config_text(case: str = "empty") -> str:
     cfg = default_config(case)
     head = [
         "# heapflow run configuration (TOML). Units: length [L], time [T].",
+        '# To name them in solution.nc, add a table [units]: length = "cm", time = "s"',
         f"# {_HEADERS[case]}",
         "# Run it with:  heapflow run THIS.toml [--set section.key=value] [--out DIR]",
         '# Other inflows:  kind = "table", t = [0.0, 1.0], r0 = [0.1, 0.0]',

@@ -6,26 +6,55 @@ problem is stored as a JSON string attribute ``problem`` (one table per dataclas
 :func:`problem_from_json` rebuilds the identical frozen :class:`~heapflow.Problem`.
 :func:`load` and :func:`from_dataset` check what they read (:func:`check_dataset`):
 a file heapflow could not have written is a ValueError naming what is wrong.
+
+The file follows the CF conventions (``Conventions = "CF-1.10"``, with ``title``,
+``history``, ``source`` and ``date_created``). Every variable has ``units`` that
+UDUNITS reads and a ``long_name``; no ``standard_name`` is written, as CF has none
+for the quantities of a sandpile. The model is dimensionless: by default lengths
+and times are in units ``"1"`` (multiples of the model's length and time unit,
+explained by the global attributes ``length_scale`` and ``time_scale``). A run may
+name the units, ``units={"length": "cm", "time": "s"}`` (a config's ``[units]``
+table): x, r, h, the front and event positions are then in the length unit, times
+in the time unit, the grains per unit width in length^2 (``"cm2"``; a volume,
+``"cm3"``, on the cone), and the speeds of the stored problem (v, v_u) in
+``speed_units`` (``"cm s-1"``). The units are a property of the run's output, not
+of the physics, so they are an argument of :func:`to_dataset` and :func:`save`
+rather than a field of the :class:`~heapflow.Problem`: the solvers never see them,
+and a problem solved in centimetres is the same problem as one solved in model
+units. The grid method's x also has cell bounds (``x:bounds = "x_bnds"``, dims
+``(x, nv)``); the exact method's x are sample points and have none.
+
+Files of the format before CF (``Conventions = "heapflow: ..."``, units ``"L"``,
+``"T"``) still load.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import datetime
 import json
 import os
+import shlex
+import sys
 import tempfile
+from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
 
 from . import params
+from ._version import __version__
 from .events import Event, EventKind
 from .params import Problem
 from .solution import Solution
 from .solve import METHODS
 
 __all__ = [
+    "CONVENTIONS",
+    "LENGTH_UNITS",
+    "TIME_UNITS",
     "check_dataset",
+    "check_units",
     "from_dataset",
     "load",
     "problem_from_json",
@@ -158,92 +187,216 @@ def problem_from_json(text: str) -> Problem:
         raise ValueError(f"problem: {exc}") from None
 
 
+#: The CF version the files follow (global attribute ``Conventions``).
+CONVENTIONS = "CF-1.10"
+#: Length units a run may name (UDUNITS symbols); "1": the model's length unit.
+LENGTH_UNITS = ("1", "m", "cm", "mm", "um", "km", "in", "ft")
+#: Time units a run may name (UDUNITS symbols); "1": the model's time unit.
+TIME_UNITS = ("1", "s", "ms", "min", "h", "d")
+#: The global attributes explaining the dimensionless units "1".
+LENGTH_SCALE = (
+    "the model's length unit: with units '1' lengths are multiples of a length the "
+    "user chooses (the paper's equations have no intrinsic scale)"
+)
+TIME_SCALE = (
+    "the model's time unit: with units '1' times are multiples of a time the user "
+    "chooses (speeds are then in length unit per time unit)"
+)
+
+
+def check_units(units: Mapping[str, str] | None = None) -> dict[str, str]:
+    """The run's units ``{"length": ..., "time": ...}``, checked; "1" where absent.
+
+    Raises
+    ------
+    ValueError
+        ``units.length = 'furlong'; allowed: ...``, for an unknown key, a value
+        that is not a string or not one of :data:`LENGTH_UNITS` (length) or
+        :data:`TIME_UNITS` (time).
+    """
+    units = {} if units is None else units
+    if not isinstance(units, Mapping):
+        raise ValueError(
+            f"units = {units!r}; a mapping {{'length': ..., 'time': ...}} is required"
+        )
+    allowed = {"length": LENGTH_UNITS, "time": TIME_UNITS}
+    unknown = sorted(set(units) - set(allowed))
+    if unknown:
+        raise ValueError(f"units has unknown key {unknown[0]!r}; allowed: length, time")
+    out = {}
+    for key, choices in allowed.items():
+        value = units.get(key, "1")
+        if not isinstance(value, str) or value.strip() not in choices:
+            raise ValueError(
+                f"units.{key} = {value!r}; allowed: "
+                + ", ".join(map(repr, choices))
+                + f" ('1': the model's {key} unit)"
+            )
+        out[key] = value.strip()
+    return out
+
+
+def _power(unit: str, n: int) -> str:
+    if unit == "1" or n == 0:
+        return ""
+    return unit if n == 1 else f"{unit}{n}"
+
+
+def derived_units(units: Mapping[str, str], length: int, time: int = 0) -> str:
+    """The UDUNITS string of length^``length`` time^``time`` in ``units``:
+    ``"cm"``, ``"cm2"``, ``"cm s-1"``; ``"1"`` if dimensionless."""
+    parts = [_power(units["length"], length), _power(units["time"], time)]
+    return " ".join(p for p in parts if p) or "1"
+
+
+#: Each variable: (length exponent, time exponent, long_name).
 _UNITS = {
-    "r": ("L", "rolling layer thickness r(x, t)"),
-    "h": ("L", "static height h(x, t)"),
-    "front": ("L", "foot of the pile (leftmost x with h + r > 0)"),
-    "wall_height": ("L", "static height at the wall h(0, t)"),
-    "total": ("L^2", "grains present, integral of h + r"),
-    "poured": ("L^2", "grains initially present plus grains poured"),
-    "mass_defect": ("L^2", "total minus poured"),
-    "event_t": ("T", "time of the event"),
-    "event_x": ("L", "position of the event"),
-    "event_kind": ("1", "kind of the event (heapflow.EventKind name)"),
-    "event_label": ("1", "the paper's label of the event"),
+    "x": (1, 0, "position (wall at x = 0)"),
+    "x_bnds": (1, 0, "cell boundaries of x"),  # its units: those of x (CF 7.1)
+    "time": (0, 1, "time"),
+    "r": (1, 0, "rolling layer thickness r(x, t)"),
+    "h": (1, 0, "static height h(x, t)"),
+    "front": (1, 0, "foot of the pile (leftmost x with h + r > 0)"),
+    "wall_height": (1, 0, "static height at the wall h(0, t)"),
+    "total": (2, 0, "grains present, integral of h + r"),
+    "poured": (2, 0, "grains initially present plus grains poured"),
+    "mass_defect": (2, 0, "total minus poured"),
+    "event_t": (0, 1, "time of the event"),
+    "event_x": (1, 0, "position of the event"),
+    "event_kind": (0, 0, "kind of the event (heapflow.EventKind name)"),
+    "event_label": (0, 0, "label of the event (the paper's, or the kink's number)"),
 }
 
 
 #: The cone (Model(geometry="axisymmetric")): grains are volumes, the front a radius.
 _UNITS_CONE = {
-    "front": ("L", "foot of the pile: largest radius rho = a - x with h + r > 0"),
-    "total": ("L^3", "grains present, volume of h + r (2 pi rho drho)"),
-    "poured": ("L^3", "grains initially present plus grains poured (volume)"),
-    "mass_defect": ("L^3", "total minus poured (volume)"),
+    "front": (1, 0, "foot of the pile: largest radius rho = a - x with h + r > 0"),
+    "total": (3, 0, "grains present, volume of h + r (2 pi rho drho)"),
+    "poured": (3, 0, "grains initially present plus grains poured (volume)"),
+    "mass_defect": (3, 0, "total minus poured (volume)"),
 }
 
 
-def _attrs(name: str, cone: bool = False) -> dict:
-    units, long_name = (_UNITS_CONE if cone and name in _UNITS_CONE else _UNITS)[name]
-    return {"units": units, "long_name": long_name}
+def _attrs(name: str, units: Mapping[str, str], cone: bool = False) -> dict:
+    table = _UNITS_CONE if cone and name in _UNITS_CONE else _UNITS
+    length, time, long_name = table[name]
+    return {"units": derived_units(units, length, time), "long_name": long_name}
 
 
-def to_dataset(solution: Solution):
-    """The solution as an ``xarray.Dataset`` with dims ``time``, ``x``, ``event``.
+def _now() -> str:
+    return datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%dT%H:%M:%SZ")
 
-    Every variable carries ``units`` and ``long_name``; the attributes hold the
-    problem (JSON), the method, the solver options and the scalar stats.
+
+def _command() -> str:
+    """The command line of this process (``heapflow run case.toml ...``)."""
+    head = Path(sys.argv[0]).name if sys.argv and sys.argv[0] else ""
+    argv = ["python", head] if head in ("", "-c", "-m") else [head]
+    return shlex.join(argv + list(sys.argv[1:]))
+
+
+def to_dataset(solution: Solution, units: Mapping[str, str] | None = None):
+    """The solution as an ``xarray.Dataset`` with dims ``time``, ``x``, ``event``
+    (and ``nv``, the two ends of a grid cell), following CF-1.10.
+
+    Every variable carries ``units`` (UDUNITS) and ``long_name``; the global
+    attributes hold the problem (JSON), the method, the solver options, the scalar
+    stats, and the CF attributes ``Conventions``, ``title``, ``history``,
+    ``source``, ``date_created``, with ``length_units``, ``time_units`` and
+    ``speed_units`` (those of v, v_u in the problem) and the explanations
+    ``length_scale``, ``time_scale``.
+
+    Parameters
+    ----------
+    solution : Solution
+    units : mapping, optional
+        ``{"length": "cm", "time": "s"}`` (:data:`LENGTH_UNITS`,
+        :data:`TIME_UNITS`); absent or missing keys: ``"1"``, the model's units.
+
+    Raises
+    ------
+    ValueError
+        For units not allowed (:func:`check_units`).
     """
     import xarray as xr
 
+    units = check_units(units)
     ev = solution.events
     cone = solution.problem.model.geometry == "axisymmetric"
+
+    def attrs_of(name: str) -> dict:
+        return _attrs(name, units, cone)
+
     data = {
-        "r": (("time", "x"), np.asarray(solution.r), _attrs("r")),
-        "h": (("time", "x"), np.asarray(solution.h), _attrs("h")),
-        "front": (("time",), np.asarray(solution.front), _attrs("front", cone)),
+        "r": (("time", "x"), np.asarray(solution.r), attrs_of("r")),
+        "h": (("time", "x"), np.asarray(solution.h), attrs_of("h")),
+        "front": (("time",), np.asarray(solution.front), attrs_of("front")),
         "event_t": (
             ("event",),
             np.array([e.t for e in ev], dtype=float),
-            _attrs("event_t"),
+            attrs_of("event_t"),
         ),
         "event_x": (
             ("event",),
             np.array([e.x for e in ev], dtype=float),
-            _attrs("event_x"),
+            attrs_of("event_x"),
         ),
         "event_kind": (
             ("event",),
             np.array([e.kind.name for e in ev], dtype=str),
-            _attrs("event_kind"),
+            attrs_of("event_kind"),
         ),
         "event_label": (
             ("event",),
             np.array([e.label for e in ev], dtype=str),
-            _attrs("event_label"),
+            attrs_of("event_label"),
         ),
     }
     for key, val in solution.diagnostics.items():
-        attrs = _attrs(key, cone) if key in _UNITS else {"units": "", "long_name": key}
-        data[key] = (("time",), np.asarray(val, dtype=float), attrs)
+        if key not in _UNITS:
+            raise ValueError(
+                f"diagnostic {key!r} has no units in heapflow.io; known: "
+                + ", ".join(_DIAGNOSTICS)
+            )
+        data[key] = (("time",), np.asarray(val, dtype=float), attrs_of(key))
+    x = np.asarray(solution.x)
+    x_attrs = {**attrs_of("x"), "axis": "X"}
+    if solution.method == "grid":
+        # The cells of width dx whose centres are x (grid.solver: -(n - i - 1/2) dx).
+        dx = float(solution.options["dx"])
+        x_attrs["bounds"] = "x_bnds"
+        bounds = np.stack((x - 0.5 * dx, x + 0.5 * dx), axis=1)
+        # No units of its own: CF bounds take those of x (xarray drops them).
+        bounds_attrs = {"long_name": _UNITS["x_bnds"][2]}
+        data["x_bnds"] = (("x", "nv"), bounds, bounds_attrs)
     coords = {
-        "time": ("time", np.asarray(solution.t), {"units": "T", "long_name": "time"}),
-        "x": (
-            "x",
-            np.asarray(solution.x),
-            {"units": "L", "long_name": "position (wall at x = 0)"},
-        ),
+        "time": ("time", np.asarray(solution.t), attrs_of("time")),
+        "x": ("x", x, x_attrs),
     }
     scalar_stats = {
         k: v for k, v in solution.stats.items() if isinstance(v, int | float | str)
     }
+    problem = solution.problem
     attrs = {
-        "problem": problem_to_json(solution.problem),
+        "Conventions": CONVENTIONS,
+        "title": (
+            f"heapflow solution ({solution.method} method): "
+            f"{type(problem.inflow).__name__} onto {type(problem.initial).__name__}"
+            + (", cone" if cone else "")
+        ),
+        "history": f"{_now()}: {_command()} (heapflow.io, heapflow {__version__})",
+        "source": f"heapflow {__version__}",
+        "date_created": _now(),
+        "length_units": units["length"],
+        "time_units": units["time"],
+        "speed_units": derived_units(units, 1, -1),
+        "length_scale": LENGTH_SCALE if units["length"] == "1" else units["length"],
+        "time_scale": TIME_SCALE if units["time"] == "1" else units["time"],
+        "problem": problem_to_json(problem),
         "method": solution.method,
         "options": json.dumps(dict(solution.options), sort_keys=True, default=str),
         "stats": json.dumps(scalar_stats, sort_keys=True),
         "status": int(solution.status),
         "message": solution.message,
-        "Conventions": "heapflow: lengths in [L], times in [T], consistent units",
     }
     return xr.Dataset(data, coords=coords, attrs=attrs)
 
@@ -266,6 +419,16 @@ _DIMS = {
 }
 _DIAGNOSTICS = ("wall_height", "total", "poured", "mass_defect")
 _ATTRS = ("problem", "method", "options", "stats", "status", "message")
+#: The global attributes of a CF file (besides Conventions).
+_CF_ATTRS = (
+    "title",
+    "history",
+    "source",
+    "date_created",
+    "length_units",
+    "time_units",
+    "speed_units",
+)
 
 #: Relative tolerance of the grains poured against the stored problem. Files
 #: heapflow wrote agree to 1.4e-14 at most (275 files: both methods, every scheme
@@ -441,6 +604,12 @@ def check_dataset(ds) -> Problem:
       a callable inflow, which the stored problem only sketches);
       ``mass_defect`` is ``total - poured``; for the grid method ``total`` is the
       sum over the cells of r + h (times 2 pi rho on the cone) times dx.
+    - for a CF file (``Conventions`` beginning ``"CF-"``): ``Conventions`` is
+      :data:`CONVENTIONS`, the CF global attributes are present, ``length_units``
+      and ``time_units`` are allowed (:func:`check_units`) and every variable's
+      units follow from them; the grid method's ``x_bnds`` are x -+ dx / 2. A file
+      of the format before CF (``Conventions = "heapflow: ..."``, units "L",
+      "T", no bounds) is checked without this item.
 
     What the stored data do not fix, e.g. v_u, cannot be checked.
 
@@ -525,7 +694,59 @@ def check_dataset(ds) -> Problem:
             f"attribute message = {ds.attrs['message']!r}; a string is required"
         )
     _check_consistent(problem, method, options, arrays)
+    _check_cf(ds, method, options, x)
     return problem
+
+
+def _check_cf(ds, method: str, options: dict, x: np.ndarray) -> None:
+    """The CF part of :func:`check_dataset`, for a file that says it follows CF
+    (``Conventions`` beginning ``"CF-"``); files of the earlier format
+    (``Conventions = "heapflow: ..."``) have none of it."""
+    conventions = ds.attrs.get("Conventions", "")
+    if not (isinstance(conventions, str) and conventions.startswith("CF-")):
+        return
+    if conventions != CONVENTIONS:
+        raise ValueError(
+            f"attribute Conventions = {conventions!r}; heapflow writes {CONVENTIONS!r}"
+        )
+    missing = [a for a in _CF_ATTRS if a not in ds.attrs]
+    if missing:
+        raise ValueError(
+            f"the dataset says {CONVENTIONS} but lacks the attribute"
+            f"{'s' * (len(missing) > 1)} " + ", ".join(missing)
+        )
+    try:
+        units = check_units(
+            {"length": ds.attrs["length_units"], "time": ds.attrs["time_units"]}
+        )
+    except ValueError as exc:
+        text = str(exc).replace("units.length", "length_units", 1)
+        raise ValueError(
+            "attribute " + text.replace("units.time", "time_units", 1)
+        ) from None
+    cone = problem_from_json(ds.attrs["problem"]).model.geometry == "axisymmetric"
+    for name in _DIMS:  # x_bnds takes the units of x (CF 7.1)
+        if name not in ds.variables:
+            continue
+        want = _attrs(name, units, cone)["units"]
+        found = ds[name].attrs.get("units")
+        if found != want:
+            raise ValueError(
+                f"{name}:units = {found!r}, but length_units = {units['length']!r} "
+                f"and time_units = {units['time']!r} give {want!r}"
+            )
+    if method == "grid":
+        if "x_bnds" not in ds.variables:
+            raise ValueError("the grid's x has no cell bounds x_bnds (CF files)")
+        bounds = ds["x_bnds"]
+        if bounds.dims != ("x", "nv") or bounds.shape != (x.size, 2):
+            raise ValueError(
+                f"x_bnds has dims {bounds.dims} and shape {bounds.shape}; heapflow "
+                f"writes ('x', 'nv') and ({x.size}, 2)"
+            )
+        dx = float(options["dx"])
+        want = np.stack((x - 0.5 * dx, x + 0.5 * dx), axis=1)
+        _close("x_bnds", bounds.values, want, 1e-9, f"x -+ options.dx / 2 = {dx!r}")
 
 
 def from_dataset(ds) -> Solution:
@@ -574,8 +795,8 @@ def _umask() -> int:
     return mask
 
 
-def save(solution: Solution, path) -> Path:
-    """Write the solution to NetCDF at ``path``.
+def save(solution: Solution, path, units: Mapping[str, str] | None = None) -> Path:
+    """Write the solution to NetCDF (CF-1.10, :func:`to_dataset`) at ``path``.
 
     The file is written under a fresh temporary name in the same directory
     (``tempfile.mkstemp``: ``.<name>.<random>.part``) and renamed onto ``path``
@@ -589,6 +810,9 @@ def save(solution: Solution, path) -> Path:
     solution : Solution
     path : str or Path
         The file to write (replaced if it exists); its directory must exist.
+    units : mapping, optional
+        The run's units, ``{"length": "cm", "time": "s"}`` (:func:`check_units`);
+        default ``"1"``, the model's units.
 
     Returns
     -------
@@ -599,7 +823,8 @@ def save(solution: Solution, path) -> Path:
     ------
     ValueError
         For an empty name, a directory, a missing directory, or a write that fails
-        (a read-only directory, a full disk), naming ``path``.
+        (a read-only directory, a full disk), naming ``path``; for units not
+        allowed. Nothing is written then.
     """
     text = str(path)
     path = Path(path)
@@ -615,7 +840,7 @@ def save(solution: Solution, path) -> Path:
             f"cannot save to {text!r}: the directory {str(path.parent)!r} does "
             "not exist"
         )
-    dataset = to_dataset(solution)
+    dataset = to_dataset(solution, units)
     tmp = None
     try:
         fd, name = tempfile.mkstemp(
@@ -624,7 +849,11 @@ def save(solution: Solution, path) -> Path:
         tmp = Path(name)
         os.close(fd)
         os.chmod(tmp, 0o666 & ~_umask())  # mkstemp's file is private (0600)
-        dataset.to_netcdf(tmp, engine="netcdf4")
+        # CF: coordinates and their bounds hold no missing values, so no _FillValue.
+        nofill = [k for k in ("time", "x", "x_bnds") if k in dataset.variables]
+        dataset.to_netcdf(
+            tmp, engine="netcdf4", encoding={k: {"_FillValue": None} for k in nofill}
+        )
         os.replace(tmp, path)
         tmp = None
     except OSError as exc:
@@ -662,8 +891,13 @@ def load(path) -> Solution:
       v, the inflow, theta_f (with a critical pile) or the initial pile is found,
       one of v_u alone is not (nothing stored fixes it cheaply).
 
+    - in a CF file, units that contradict ``length_units`` and ``time_units``, or
+      grid cell bounds ``x_bnds`` missing or not x -+ dx / 2.
+
     Every check holds to round-off for what :func:`save` writes, whatever the
-    method and model options.
+    method, model options and units. Files of the format before CF
+    (``Conventions = "heapflow: ..."``, units "L", "T", no cell bounds) load too,
+    checked by every item but the CF one.
 
     The result has no dense output: ``sol.sol(t)`` is not available.
 

@@ -159,7 +159,7 @@ def _solve_and_write(
             bar.set_postfix_str("solution.nc")
             from . import io as hio
 
-            hio.save(sol, tmp / "solution.nc")
+            hio.save(sol, tmp / "solution.nc", units=config.units.mapping())
         else:
             print(
                 "heapflow: note: heapflow.io is not available yet; solution.nc not "

@@ -101,8 +101,10 @@ class Solution:
             )
         return self.dense(t)
 
-    def to_dataset(self):
-        """This solution as an ``xarray.Dataset`` with units (:mod:`heapflow.io`)."""
+    def to_dataset(self, units: Mapping[str, str] | None = None):
+        """This solution as a CF ``xarray.Dataset`` with units
+        (:func:`heapflow.io.to_dataset`; ``units``: ``{"length": "cm", "time":
+        "s"}``, default the model's units ``"1"``)."""
         from .io import to_dataset
 
-        return to_dataset(self)
+        return to_dataset(self, units)

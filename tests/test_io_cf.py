@@ -3,6 +3,7 @@ cell bounds and event labels; files of the format before CF still load."""
 
 from __future__ import annotations
 
+import dataclasses
 import datetime
 import re
 import shutil
@@ -367,3 +368,13 @@ def test_heapflow_run_writes_the_configs_units(tmp_path, capsys):
     assert "UnitsSpec.length = 'L'" in err and "Traceback" not in err
     assert not (tmp_path / "b").exists()
     shutil.rmtree(out)
+
+
+def test_a_diagnostic_without_known_units_is_refused(solutions):
+    # It was written with units "" (not UDUNITS); now the dataset names it.
+    sol = solutions["grid"]
+    odd = dataclasses.replace(
+        sol, diagnostics={**sol.diagnostics, "spin": sol.diagnostics["total"]}
+    )
+    with pytest.raises(ValueError, match="diagnostic 'spin' has no units"):
+        io.to_dataset(odd)

@@ -85,3 +85,27 @@ def panel_label(ax, text: str, loc: str = "upper left") -> None:
 C_GRID_BAND = "#b8b8b8"
 LW_GRID = 2.4
 ALPHA_GRID = 0.7
+
+
+# Axis labels (docs/nomenclature.md, "Figures"): symbols in italics (mathtext), units
+# in words inside brackets, so that the symbols L and T (the layer width, the time
+# scale) never read as units.
+U_LEN = "[length]"
+U_TIME = "[time]"
+U_AREA = "[length$^2$]"
+U_VOLUME = "[length$^3$]"
+U_NONE = "[-]"
+X_LABEL = f"position $x$ {U_LEN}"
+T_LABEL = f"time $t$ {U_TIME}"
+
+
+def profile_ylabel(r_scale: float = 1.0) -> str:
+    """The y label of a profile panel: static height h and rolling thickness r,
+    with the factor r is drawn magnified by (1: not magnified)."""
+    r = "r" if r_scale == 1.0 else f"{r_scale:g}\\,r"
+    return f"static height $h$, rolling thickness ${r}$ {U_LEN}"
+
+
+def scaled_r(r_scale: float) -> str:
+    """Mathtext of r drawn ``r_scale`` times: "$r$" or "$4\\,r$"."""
+    return "$r$" if r_scale == 1.0 else f"${r_scale:g}\\,r$"

@@ -57,7 +57,7 @@ def _profile_legend(
     from matplotlib.lines import Line2D
     from matplotlib.patches import Patch
 
-    r_name = "rolling $r$" if r_scale == 1.0 else f"rolling ${r_scale:g}\\,r$"
+    r_name = f"rolling {S.scaled_r(r_scale)}"
     handles = [
         (Patch(color=S.C_H_FILL, lw=0), Line2D([], [], color=S.C_H)),
         Line2D([], [], color=S.C_R, ls="--"),
@@ -93,8 +93,8 @@ def _draw_spacetime(ax, data: SpacetimeData) -> None:
     ax.axhline(0.0, color="black", lw=1.2)
     ax.set_xlim(0.0, data.t_max)
     ax.set_ylim(data.x_min, 0.0)
-    ax.set_xlabel("time $t$ [T]")
-    ax.set_ylabel("position $x$ [L]")
+    ax.set_xlabel(S.T_LABEL)
+    ax.set_ylabel(S.X_LABEL)
     ax.tick_params(top=False)
 
 
@@ -105,18 +105,21 @@ def _event_labels(ax, ticks, point_names: dict[float, str] | None = None) -> Non
     ``point_names`` maps an event time to a name added to its label (the x_m).
     """
     point_names = point_names or {}
-    span = ax.get_xlim()[1] - ax.get_xlim()[0]
+    t_lo, t_hi = ax.get_xlim()
+    span = t_hi - t_lo
     last_t, level = -np.inf, 0
     for name, t, x in ticks:
         if x == 0.0:
             level = 1 - level if t - last_t < 0.07 * span else 0
             last_t = t
+            # A label at the right edge ends there, so the figure does not clip it.
+            edge = t > t_hi - 0.02 * span
             ax.annotate(
                 f"${name}$",
                 (t, 0.0),
                 xytext=(0, 2 + 7 * level),
                 textcoords="offset points",
-                ha="center",
+                ha="right" if edge else "center",
                 va="bottom",
                 fontsize=6.5,
                 annotation_clip=False,
@@ -221,10 +224,10 @@ def figure_1(params: PaperParams = PAPER, grid=None):
             ax.axvline(p.front, color="0.6", lw=0.5, ls=":")
             S.panel_label(ax, f"{p.label} {p.title},  $t = {p.t:.3g}$")
             ax.set_ylim(0.0, y_max)
-            ax.set_ylabel("[L]")
+        fig.supylabel(S.profile_ylabel(), fontsize=8)
         axes[0].set_xlim(data.x_min, 0.0)
         _profile_legend(axes[0], loc="center left", grid=grid is not None)
-        axes[-1].set_xlabel("position $x$ [L]  (wall at $x = 0$)")
+        axes[-1].set_xlabel(f"{S.X_LABEL}  (wall at $x = 0$)")
         fig.suptitle(
             "Case (i): empty bed, constant input "
             f"($v/v_u = {params.v / params.v_u:.2g}$, $r_0 = {params.r0:g}$)",
@@ -300,48 +303,62 @@ def figure_3(params: PaperParams = PAPER):
         lo = min(s.value for s in data.groups["h"])
         hi = max(s.value for s in data.groups["h+r"])
         ax.set_ylim(lo - 0.08 * (hi - lo), hi + 0.2 * (hi - lo))
-        ax.set_xlabel("time $t$ [T]")
-        ax.set_ylabel("slope / $\\theta_f$ [-]")
+        ax.set_xlabel(S.T_LABEL)
+        ax.set_ylabel(f"slope / $\\theta_f$ {S.U_NONE}")
         ax.legend(loc="upper right", ncols=1)
         ax.set_title(f"Case (i), $v/v_u = {params.v / params.v_u:.2g}$", fontsize=8)
     return fig
 
 
 def figure_4(params: PaperParams = PAPER):
-    """Fig. 4: h and h + r for r0 = v0 t, (a) v0 >> v0*, (b) v0 << v0*."""
+    """Fig. 4: h and h + r for r0 = v0 t, (a) v0 >> v0*, (b) v0 << v0*.
+
+    The three instants T/3, 2T/3, T are told apart by the line style (legend). In
+    (a) h is far below h + r and is also drawn magnified (the panel says by what).
+    """
+    from matplotlib.lines import Line2D
+
     data = figure_4_data(params)
+    styles = (":", "--", "-")
+    names = ("$t = T/3$", "$t = 2T/3$", "$t = T$")
     with S.style():
-        fig = S.new_figure(S.COLUMN, 3.9, layout="constrained")
+        fig = S.new_figure(S.COLUMN, 4.3, layout="constrained")
         axes = fig.subplots(2, 1, sharex=True)
         for ax, key in zip(axes, ("a", "b"), strict=True):
             d = data[key]
-            alphas = (0.35, 0.6, 1.0)
-            for p, a in zip(d.panels, alphas, strict=True):
-                ax.fill_between(
-                    p.x, 0.0, p.h, color=S.C_H_FILL, lw=0, alpha=a, zorder=1
-                )
-                ax.plot(p.x, p.h, color=S.C_H, lw=1.0, alpha=a, zorder=3)
-                ax.plot(p.x, p.h + p.r, color=S.C_R, lw=1.0, alpha=a, zorder=4)
+            top = max(float(np.max(p.h + p.r)) for p in d.panels)
+            h_top = max(float(np.max(p.h)) for p in d.panels)
+            # Magnify h by a round factor (2, 5, 10, 20, ...) when it would fill
+            # under 1/6 of the axis; then it reaches about half of it.
+            k = 1.0
+            if h_top < top / 6.0:
+                steps = [m * 10.0**e for e in range(6) for m in (1.0, 2.0, 5.0)]
+                k = max(m for m in steps if m * h_top <= 0.6 * top)
+            for p, ls in zip(d.panels, styles, strict=True):
+                ax.plot(p.x, p.h + p.r, color=S.C_R, lw=1.1, ls=ls, zorder=4)
+                ax.plot(p.x, k * p.h, color=S.C_H, lw=1.1, ls=ls, zorder=3)
+            last = d.panels[-1]
+            ax.fill_between(last.x, 0.0, k * last.h, color=S.C_H_FILL, lw=0, zorder=1)
             ex = d.extra
-            k = f"{params.v0_ratio:g}"
-            rel = f"{k}\\,v_0^*" if key == "a" else f"v_0^*/{k}"
+            ratio = f"{params.v0_ratio:g}"
+            rel = f"{ratio}\\,v_0^*" if key == "a" else f"v_0^*/{ratio}"
+            h_name = "$h$" if k == 1.0 else f"${k:g}\\,h$"
             S.panel_label(
                 ax,
                 f"({key}) $v_0 = {rel}$\n"
                 f"$v_d = {ex['v_d'] / params.v:.2f}\\,v$,  "
-                f"$\\int r / \\int h = {ex['rolling_over_static']:.2g}$",
+                f"$\\int r / \\int h = {ex['rolling_over_static']:.2g}$"
+                + ("" if k == 1.0 else f"\nbrown: {h_name} (magnified)"),
             )
-            ax.set_ylim(0.0, 1.45 * max(np.max(p.h + p.r) for p in d.panels))
-            ax.set_ylabel("height [L]")
+            ax.set_ylim(0.0, 1.12 * max(top, k * h_top))
+            ax.set_ylabel(f"$h + r$, {h_name} {S.U_LEN}")
             ax.set_xlim(d.x_min, 0.0)
-        from matplotlib.lines import Line2D
-
-        axes[1].legend(
-            [Line2D([], [], color=S.C_H), Line2D([], [], color=S.C_R)],
-            ["$h$", "$h + r$"],
-            loc="lower right",
-        )
-        axes[1].set_xlabel("position $x$ [L]")
+        handles = [Line2D([], [], color=S.C_H), Line2D([], [], color=S.C_R)]
+        labels = ["static $h$", "$h + r$"]
+        handles += [Line2D([], [], color="0.3", ls=ls) for ls in styles]
+        labels += list(names)
+        fig.legend(handles, labels, loc="outside lower center", ncols=3, fontsize=6.5)
+        axes[1].set_xlabel(S.X_LABEL)
         fig.suptitle(
             "Case (i'): $r_0 = v_0 t$; profiles at $t = T/3,\\,2T/3,\\,T$, "
             "$x_f(T) = -1$",
@@ -366,14 +383,17 @@ def figure_5(params: PaperParams = PAPER, grid=None):
             _draw_panel(ax, p, r_scale=scale)
             if grid is not None:
                 _draw_grid_panel(ax, grid, p.t, data.x_min, r_scale=scale)
-            S.panel_label(ax, f"{p.label} {p.title},  $t = {p.t:.3g}$")
+            # The magnification, in every panel it applies to.
+            S.panel_label(
+                ax,
+                f"{p.label} {p.title},  $t = {p.t:.3g}$\ndashed: {S.scaled_r(scale)}",
+            )
             ax.set_ylim(0.0, y_max)
             ax.tick_params(top=False)  # the ticks would cross the panel label
         flat[0].set_xlim(data.x_min, 0.0)
-        for ax in axes[:, 0]:
-            ax.set_ylabel("[L]")
+        fig.supylabel(S.profile_ylabel(scale), fontsize=8)
         for ax in axes[-1, :]:
-            ax.set_xlabel("position $x$ [L]")
+            ax.set_xlabel(S.X_LABEL)
         last = flat[-1]
         last.set_axis_off()
         _profile_legend(last, scale, loc="upper left", grid=grid is not None)
@@ -463,7 +483,7 @@ def figure_7(params: PaperParams = PAPER):
         ax.set_xlim(0.0, data.t_max)
         lo = min(s.value for s in data.groups["moving"])
         ax.set_ylim(lo - 0.05 * (1 - lo), 1.0 + 0.12 * (1 - lo))
-        ax.set_ylabel("$\\theta_h/\\theta_f$ [-]")
+        ax.set_ylabel(f"$\\theta_h/\\theta_f$ {S.U_NONE}")
         ax.legend(loc="lower right")
         ax.set_title(
             f"Case (ii), $d = {params.d:g}$, $r_0 = {params.r0:g}$, "
@@ -474,8 +494,8 @@ def figure_7(params: PaperParams = PAPER):
         ax_n.step(t, n, where="post", color="black", lw=0.9)
         ax_n.set_ylim(0.5, max(n) + 0.5)
         ax_n.set_yticks(range(1, int(max(n)) + 1))
-        ax_n.set_ylabel("parts")
-        ax_n.set_xlabel("time $t$ [T]")
+        ax_n.set_ylabel("straight\nparts of $h$")
+        ax_n.set_xlabel(S.T_LABEL)
     return fig
 
 

@@ -397,9 +397,9 @@ def test_cone_plots_draw_the_foot_at_x_not_at_its_radius(cone_run):
 
 def test_cone_mass_plot_is_in_volumes(cone_run):
     ax = plot_mass(cone_run)
-    assert "L$^3$" in ax.get_ylabel()
+    assert ax.get_ylabel() == "grain volume [length$^3$]"
     planar = plot_mass(sample_closed_form(*_case_i_sampling()))
-    assert "L$^2$" in planar.get_ylabel()
+    assert planar.get_ylabel() == "grain amount [length$^2$]"
 
 
 def _case_i_sampling():
@@ -670,3 +670,95 @@ def test_paper_report_shows_each_figure_file_at_130_dpi(tmp_path):
         scaled = np.asarray(big.resize(im.size, Image.Resampling.LANCZOS), dtype=float)
         # Only the 256 colours differ: by about 0.1 of 255 on average.
         assert np.mean(np.abs(small - scaled)) < 1.0, n
+
+
+# ------------------------------------------------------------- axis labels
+
+
+def _all_axes(fig):
+    return [ax for ax in fig.axes if ax.axison]
+
+
+@pytest.mark.parametrize("n", sorted(FIGURES))
+def test_paper_axis_labels_name_the_quantity_and_write_units_in_words(n):
+    # "[L]" alone on an axis, and L, T as units beside the symbols L (layer width)
+    # and T (time scale), were what a referee flagged.
+    fig = FIGURES[n]()
+    labels = [fig.get_supylabel()] if fig.get_supylabel() else []
+    for ax in _all_axes(fig):
+        labels += [ax.get_xlabel(), ax.get_ylabel()]
+    labels = [lab for lab in labels if lab]
+    assert labels
+    for lab in labels:
+        assert "[L]" not in lab and "[T]" not in lab, lab
+        # A quantity before the unit: not a bare "[length]".
+        assert not lab.startswith("["), lab
+
+
+def test_fig5_says_r_is_magnified_in_every_panel():
+    fig = FIGURES[5]()
+    scale = figure_5_data().extra["r_scale"]
+    assert scale != 1.0
+    mark = f"dashed: ${scale:g}\\,r$"
+    panels = _all_axes(fig)
+    assert len(panels) == 17
+    for ax in panels:
+        assert any(mark in t.get_text() for t in ax.texts), ax.texts
+    assert f"${scale:g}\\,r$" in fig.get_supylabel()
+    # Fig. 1 draws r as it is, and its label says so.
+    assert "thickness $r$" in FIGURES[1]().get_supylabel()
+
+
+def test_fig4_y_range_follows_the_data_and_h_is_magnified_where_small():
+    fig = FIGURES[4]()
+    data = figure_4_data()
+    for ax, key in zip(_all_axes(fig), ("a", "b"), strict=True):
+        top = max(float(np.max(p.h + p.r)) for p in data[key].panels)
+        assert top < ax.get_ylim()[1] <= 1.15 * top
+    # (a): h is 1/18 of r, drawn x10 and said so in the panel and on the axis.
+    ax_a = _all_axes(fig)[0]
+    assert "10\\,h" in ax_a.get_ylabel()
+    assert any("10\\,h$ (magnified)" in t.get_text() for t in ax_a.texts)
+    # The three instants are in the legend.
+    names = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert {"$t = T/3$", "$t = 2T/3$", "$t = T$"} <= set(names)
+
+
+def test_fig7_count_strip_is_labelled():
+    ax_n = _all_axes(FIGURES[7]())[1]
+    assert ax_n.get_ylabel() == "straight\nparts of $h$"
+
+
+def test_run_plots_show_the_parameters_and_agree_on_the_mass_names():
+    import heapflow as hf
+
+    sol = hf.solve(hf.Problem(), 0.5, dx=0.01)
+    for ax in (
+        plot_profiles(sol, [0.0, 0.25, 0.5]),
+        plot_spacetime(sol),
+        plot_slopes(sol),
+        plot_mass(sol),
+    ):
+        title = ax.get_title(loc="left")
+        for part in ("$v = ", "$v_u = ", "$\\theta_f = ", "$r_0 = ", "grid", "$dx = "):
+            assert part in title, (part, title)
+    ax = plot_mass(sol)
+    names = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert "poured + initial" in names
+    assert "(poured + initial)" in ax.right_ax.get_ylabel()
+    assert "defect / (poured + initial)" in names
+
+
+def test_run_profiles_keep_t0_visible_and_r_dashed():
+    import heapflow as hf
+
+    sol = hf.solve(hf.Problem(), 0.5, dx=0.01)
+    ax = plot_profiles(sol, [0.0, 0.5])
+    # t = 0 lies on y = 0: the axis starts below it, and it is drawn on top.
+    assert ax.get_ylim()[0] < 0.0
+    first = next(ln for ln in ax.lines if ln.get_label() == "$t = 0$")
+    later = next(ln for ln in ax.lines if ln.get_label() == "$t = 0.5$")
+    assert first.get_zorder() > later.get_zorder()
+    # h solid, r dashed, the same colour per instant.
+    same = [ln for ln in ax.lines if ln.get_color() == later.get_color()]
+    assert {ln.get_linestyle() for ln in same} == {"-", "--"}

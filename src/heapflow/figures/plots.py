@@ -34,6 +34,7 @@ __all__ = [
     "plot_profiles",
     "plot_slopes",
     "plot_spacetime",
+    "run_summary",
     "state_slopes",
 ]
 
@@ -99,6 +100,48 @@ def _theta_f(src) -> float:
     return float(mat.theta_f)
 
 
+def _fmt(value: float) -> str:
+    return f"{value:.4g}"
+
+
+def run_summary(obj) -> str | None:
+    """One line of what a run was: material, inflow, initial pile, method, dx.
+
+    For example ``v = 1, v_u = 3.333, theta_f = 0.5; r0 = 0.1; empty bed; grid,
+    dx = 0.005`` (mathtext). None for a closed form, which carries no method.
+    """
+    src = as_source(obj)
+    if not src.is_solution:
+        return None
+    sol = src.obj
+    mat = sol.problem.material
+    parts = [
+        f"$v = {_fmt(mat.v)}$, $v_u = {_fmt(mat.v_u)}$, "
+        f"$\\theta_f = {_fmt(mat.theta_f)}$"
+    ]
+    inflow = sol.problem.inflow
+    if hasattr(inflow, "r0") and np.ndim(inflow.r0) == 0:
+        parts.append(f"$r_0 = {_fmt(float(inflow.r0))}$")
+    elif hasattr(inflow, "v0"):
+        parts.append(f"$r_0 = {_fmt(float(inflow.v0))}\\,t$")
+    else:
+        parts.append(f"inflow {type(inflow).__name__}")
+    initial = sol.problem.initial
+    if hasattr(initial, "d"):
+        parts.append(f"critical pile $d = {_fmt(float(initial.d))}$")
+    method = str(getattr(sol, "method", ""))
+    dx = (getattr(sol, "options", None) or {}).get("dx")
+    parts.append(method + (f", $dx = {_fmt(float(dx))}$" if dx is not None else ""))
+    return "; ".join(parts)
+
+
+def _summary_title(ax, src) -> None:
+    """The run's parameters as a small title (closed forms get none)."""
+    text = run_summary(src)
+    if text:
+        ax.set_title(text, fontsize=6.0, loc="left")
+
+
 def _time_colors(n: int):
     import matplotlib as mpl
 
@@ -117,6 +160,10 @@ def plot_profiles(
     legend: bool = True,
 ):
     """Static height h(x) (solid) and rolling thickness r(x) (dashed) at ``times``.
+
+    One colour per instant; the earliest instant is drawn on top, and the y axis
+    starts a little below 0, so that a profile on y = 0 (t = 0) stays visible. The
+    title gives a run's parameters (:func:`run_summary`).
 
     Parameters
     ----------
@@ -150,7 +197,10 @@ def plot_profiles(
         ax = S.new_axes(ax)
         colors = _time_colors(len(times)) if len(times) > 1 else [S.C_H]
         fronts = []
-        for t, c in zip(times, colors, strict=True):
+        tops = [0.0]
+        for k, (t, c) in enumerate(zip(times, colors, strict=True)):
+            # Earlier instants on top: an early profile lies under later ones.
+            z = 3.0 + (len(times) - k) / len(times)
             x, r, h, t_used = src.state(t)
             fronts.append(float(src.front(t_used)))
             lab = f"$t = {t_used:.3g}$"
@@ -160,26 +210,46 @@ def plot_profiles(
                 xh, hh = line_envelope(x, h)
                 if len(times) == 1:
                     ax.fill_between(xh, 0.0, hh, color=S.C_H_FILL, lw=0)
-                ax.plot(xh, hh, color=c_h, ls="-", label=lab if len(times) > 1 else "h")
+                ax.plot(
+                    xh,
+                    hh,
+                    color=c_h,
+                    ls="-",
+                    zorder=z,
+                    label=lab if len(times) > 1 else "$h$ (static)",
+                )
+                tops.append(float(np.max(h)))
             if "r" in fields:
                 ax.plot(
                     *line_envelope(x, r_scale * r),
                     color=c_r,
-                    ls="--",
+                    ls=(0, (3.5, 1.5)),
+                    lw=0.9,
+                    zorder=z,
                     label=None if len(times) > 1 else _rlabel(r_scale),
                 )
+                tops.append(float(np.max(r_scale * r)))
             if "h+r" in fields:
                 ax.plot(
                     *line_envelope(x, h + r),
                     color=c,
                     ls=":",
-                    label=None if len(times) > 1 else "h + r",
+                    zorder=z,
+                    label=None if len(times) > 1 else "$h + r$",
                 )
+                tops.append(float(np.max(h + r)))
         lo = x_min if x_min is not None else 1.08 * min(min(fronts), -1e-12)
         ax.set_xlim(lo, 0.0)
-        ax.set_ylim(bottom=0.0)
-        ax.set_xlabel("position $x$ [L]")
-        ax.set_ylabel("height, thickness [L]")
+        # A little below 0, so that a profile lying on y = 0 (t = 0, the bed ahead
+        # of the front) shows above the axis line.
+        top = 1.05 * max(tops) if max(tops) > 0 else 1.0
+        ax.set_ylim(-0.02 * top, top)
+        ax.axhline(0.0, color="0.75", lw=0.5, zorder=1)
+        ax.set_xlabel(S.X_LABEL)
+        names = {"h": "static $h$", "r": f"rolling {S.scaled_r(r_scale)}"}
+        names["h+r"] = "$h + r$"
+        ax.set_ylabel(", ".join(names[f] for f in fields) + f" {S.U_LEN}")
+        _summary_title(ax, src)
         if legend:
             if len(times) > 1:
                 from matplotlib.lines import Line2D
@@ -187,7 +257,7 @@ def plot_profiles(
                 handles, labels = ax.get_legend_handles_labels()
                 style_keys = {
                     "h": ("-", "$h$ (static)"),
-                    "r": ("--", _rlabel(r_scale)),
+                    "r": ((0, (3.5, 1.5)), _rlabel(r_scale)),
                     "h+r": (":", "$h + r$"),
                 }
                 for f in fields:
@@ -201,9 +271,7 @@ def plot_profiles(
 
 
 def _rlabel(scale: float) -> str:
-    if scale == 1.0:
-        return "$r$ (rolling)"
-    return f"${scale:g}\\,r$ (rolling)"
+    return f"{S.scaled_r(scale)} (rolling)"
 
 
 def plot_spacetime(obj, t_max: float | None = None, ax=None, *, shade: bool = True):
@@ -261,7 +329,7 @@ def plot_spacetime(obj, t_max: float | None = None, ax=None, *, shade: bool = Tr
                 rasterized=True,
             )
             cb = ax.figure.colorbar(mesh, ax=ax, pad=0.02, fraction=0.05)
-            cb.set_label("rolling thickness $r$ [L]")
+            cb.set_label(f"rolling thickness $r$ {S.U_LEN}")
         ax.plot(*line_envelope(tt, xf), color=S.C_FRONT, lw=1.6, label="front $x_f(t)$")
         evs = src.events(t_max)
         if evs:
@@ -277,9 +345,10 @@ def plot_spacetime(obj, t_max: float | None = None, ax=None, *, shade: bool = Tr
             )
         ax.set_xlim(0.0, t_max)
         ax.set_ylim(x_lo, 0.0)
-        ax.set_xlabel("time $t$ [T]")
-        ax.set_ylabel("position $x$ [L]")
+        ax.set_xlabel(S.T_LABEL)
+        ax.set_ylabel(S.X_LABEL)
         ax.legend(loc="lower left")
+        _summary_title(ax, src)
     return ax
 
 
@@ -390,17 +459,20 @@ def plot_slopes(
             ax.plot(pts_t, pts_s, ".", ms=1.5, color=color, label=label)
         ax.axhline(1.0, color=S.C_GRID, lw=0.6, ls=":")
         ax.set_xlim(0.0, t_max)
-        ax.set_xlabel("time $t$ [T]")
-        ax.set_ylabel("slope / $\\theta_f$ [-]")
+        ax.set_xlabel(S.T_LABEL)
+        ax.set_ylabel(f"slope / $\\theta_f$ {S.U_NONE}")
         ax.legend(loc="best", markerscale=4)
+        _summary_title(ax, src)
     return ax
 
 
 def plot_mass(obj, t_max: float | None = None, ax=None):
     """Grain balance, Eq. (e2001): the integral of h + r against what was poured.
 
-    The left axis shows both amounts [L^2] (volumes [L^3] for the cone); the right
-    axis the defect total - poured, relative to the poured amount.
+    The left axis shows both amounts [L^2] (volumes [L^3] for the cone): what was
+    poured plus the initial pile, and the integral of h + r. The right axis shows the
+    defect, the integral minus (poured + initial), over (poured + initial). The
+    title gives the run's parameters (:func:`run_summary`).
 
     Parameters
     ----------
@@ -440,17 +512,22 @@ def plot_mass(obj, t_max: float | None = None, ax=None):
         ax.plot(
             *line_envelope(m["t"], m["total"]), color=S.C_H, ls="--", label=total_label
         )
-        ax.set_xlabel("time $t$ [T]")
-        ax.set_ylabel("grains [L$^3$]" if src.is_cone else "grains [L$^2$]")
+        ax.set_xlabel(S.T_LABEL)
+        amount = "grain volume" if src.is_cone else "grain amount"
+        ax.set_ylabel(f"{amount} {S.U_VOLUME if src.is_cone else S.U_AREA}")
         ax.set_xlim(0.0, t_max)
         ax.set_ylim(bottom=0.0)
         right = ax.twinx()
         with np.errstate(divide="ignore", invalid="ignore"):
             rel = np.where(m["poured"] > 0, m["mass_defect"] / m["poured"], 0.0)
         right.plot(
-            *line_envelope(m["t"], rel), color=S.C_UP, lw=0.8, label="relative defect"
+            *line_envelope(m["t"], rel),
+            color=S.C_UP,
+            lw=0.8,
+            label="defect / (poured + initial)",
         )
-        right.set_ylabel("(total - poured) / poured [-]", color=S.C_UP)
+        # defect = total - (poured + initial), both sides in the legend's words.
+        right.set_ylabel(f"defect / (poured + initial) {S.U_NONE}", color=S.C_UP)
         right.tick_params(axis="y", colors=S.C_UP)
         lim = max(float(np.max(np.abs(rel))) * 1.5, 1e-12)
         right.set_ylim(-lim, lim)
@@ -459,4 +536,5 @@ def plot_mass(obj, t_max: float | None = None, ax=None):
         h2, l2 = right.get_legend_handles_labels()
         ax.legend(h1 + h2, l1 + l2, loc="upper left")
         ax.right_ax = right
+        _summary_title(ax, src)
     return ax

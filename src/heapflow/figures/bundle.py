@@ -43,7 +43,13 @@ CAPTIONS = {
         "and r and h coincide. (c) A kink of both profiles climbs towards the wall "
         "at v_u while the front slows to v_d. (d) At t2 the kink reaches the wall. "
         "(e) A kink of r alone now runs downhill at v; when it catches the front "
-        "(t3) the pattern (b)-(e) repeats one layer further out.",
+        "(t3) the pattern (b)-(e) repeats one layer further out. "
+        "In (a) and (b) the grey grid band ripples just behind the jump front: r's "
+        "slope changes sign several times, by a peak of 6-12 % of r0 that does not "
+        "shrink with the cell width dx, in a band that does: at the default "
+        "dx = 0.00325 it reaches 0.05 (a) and 0.19 (b) behind the front, at dx/4 "
+        "0.011, and the L1 error of r halves with each halving of dx "
+        "(benchmarks/ripples_fig1.py, docs/method.md). The exact lines have none.",
     ),
     2: (
         "Case (i): the (t, x)-plane.",
@@ -63,7 +69,9 @@ CAPTIONS = {
     ),
     4: (
         "Case (i'): linearly growing input r(0, t) = v0 t.",
-        "h (filled) and h + r at three instants. No events and no layers: the front "
+        "h (brown, filled at t = T) and h + r (blue) at t = T/3 (dotted), 2T/3 "
+        "(dashed) and T (solid); in (a) h is drawn ten times magnified, as the "
+        "panel says. No events and no layers: the front "
         "moves at a constant speed v_d (Eq. i2, ERRATA 6). (a) v0 far above v0* "
         "(Eq. i5): the front runs at nearly v and most grains roll. (b) v0 far "
         "below v0*: the front is slow, the static slope is nearly critical and few "
@@ -71,7 +79,8 @@ CAPTIONS = {
     ),
     5: (
         "Case (ii): profiles from a critical pile.",
-        "Static height h (filled) and rolling thickness r (dashed, magnified) at the "
+        "Static height h (filled) and rolling thickness r (dashed, magnified four "
+        "times, as each panel says) at the "
         "seventeen instants (a)-(q) of the narrative of Sec. III, in the event order "
         "that the narrative assumes (ERRATA 12). t_h and t_n are two crossings of "
         "break lines that the paper describes but does not name.",
@@ -88,8 +97,8 @@ CAPTIONS = {
         "Case (ii): the static slope against time.",
         "Slopes of the straight parts of h over theta_f (Eq. e13005, ERRATA 2). "
         "Parts at exactly the critical slope (black) keep appearing at all times; "
-        "the moving parts (brown) approach theta_f from below. The strip counts "
-        "the parts present at once: up to three.",
+        "the moving parts (brown) approach theta_f from below. The strip below "
+        "counts the straight parts of h present at once: up to three.",
     ),
 }
 

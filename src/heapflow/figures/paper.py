@@ -351,7 +351,7 @@ def figure_4(params: PaperParams = PAPER):
                 + ("" if k == 1.0 else f"\nbrown: {h_name} (magnified)"),
             )
             ax.set_ylim(0.0, 1.12 * max(top, k * h_top))
-            ax.set_ylabel(f"$h + r$, {h_name} {S.U_LEN}")
+            ax.set_ylabel(f"{h_name}, $h + r$ {S.U_LEN}")
             ax.set_xlim(d.x_min, 0.0)
         handles = [Line2D([], [], color=S.C_H), Line2D([], [], color=S.C_R)]
         labels = ["static $h$", "$h + r$"]
@@ -389,7 +389,10 @@ def figure_5(params: PaperParams = PAPER, grid=None):
                 f"{p.label} {p.title},  $t = {p.t:.3g}$\ndashed: {S.scaled_r(scale)}",
             )
             ax.set_ylim(0.0, y_max)
-            ax.tick_params(top=False)  # the ticks would cross the panel label
+            # Ticks inside would cross the two-line panel label: y ticks point
+            # out, and there are none on the top edge.
+            ax.tick_params(top=False)
+            ax.tick_params(axis="y", direction="out", right=False)
         flat[0].set_xlim(data.x_min, 0.0)
         fig.supylabel(S.profile_ylabel(scale), fontsize=8)
         for ax in axes[-1, :]:

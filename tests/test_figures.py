@@ -762,3 +762,17 @@ def test_run_profiles_keep_t0_visible_and_r_dashed():
     # h solid, r dashed, the same colour per instant.
     same = [ln for ln in ax.lines if ln.get_color() == later.get_color()]
     assert {ln.get_linestyle() for ln in same} == {"-", "--"}
+
+
+def test_a_grid_movie_marks_only_the_paper_s_instants():
+    """A grid run's kinks are labelled "front kink n" outside the paper's cases; the
+    movie's time bar marks only labels of the paper's narrative (t1, t2-, ...)."""
+    import heapflow as hf
+    from heapflow.figures.movies import MovieFrames
+
+    problem = hf.Problem(inflow=hf.TableInflow(t=(0.0, 1.0, 2.0), r0=(0.1, 0.05, 0.1)))
+    sol = hf.solve(problem, 2.0, method="grid", dx=0.01)
+    labels = {e.label for e in sol.events}
+    assert any(lab.startswith(("front kink", "wall kink")) for lab in labels)
+    frames = MovieFrames(sol, 2.0, title="grid", n_frames=3)
+    assert all(label.startswith("t") for label, _ in frames._events)

@@ -12,6 +12,7 @@ milliseconds instead of a full redraw.
 from __future__ import annotations
 
 import os
+import re
 import shutil
 import subprocess
 from collections.abc import Iterator
@@ -33,6 +34,9 @@ DPI = 130
 def movie_suffix() -> str:
     """ ".mp4" if ffmpeg is available, else ".gif"."""
     return ".mp4" if shutil.which("ffmpeg") else ".gif"
+
+
+_PAPER_LABEL = re.compile(r"t-?\d+-?")
 
 
 def _event_name(label: str) -> str:
@@ -78,7 +82,9 @@ class MovieFrames:
         self.times = np.linspace(t_max / n_frames, t_max, n_frames)
         seen: dict[str, float] = {}
         for e in src.events(t_max):
-            if e.label:
+            # The paper's labels only (t1, t2-, ...): a grid's "front kink 3" is no
+            # instant of the paper's narrative.
+            if _PAPER_LABEL.fullmatch(e.label or ""):
                 seen.setdefault(e.label, e.t)
         self._events = sorted(seen.items(), key=lambda kv: kv[1])
         self._states = [src.state(float(t)) for t in self.times]
@@ -106,8 +112,8 @@ class MovieFrames:
             self._after = ax.text(0.0, 0.9, "", transform=line, va="baseline")
             ax.set_xlim(x_lo, 0.0)
             ax.set_ylim(0.0, y_hi)
-            ax.set_xlabel("position $x$ [L]  (wall at $x = 0$)")
-            ax.set_ylabel("height [L]")
+            ax.set_xlabel(f"{S.X_LABEL}  (wall at $x = 0$)")
+            ax.set_ylabel(S.profile_ylabel())
             ax.legend(loc="upper left")
             if title:
                 ax.set_title(title)
@@ -115,7 +121,7 @@ class MovieFrames:
             bar.set_xlim(0.0, t_max)
             bar.set_ylim(0.0, 1.0)
             bar.set_yticks([])
-            bar.set_xlabel("time $t$ [T]")
+            bar.set_xlabel(S.T_LABEL)
             bar.tick_params(top=False)
             names = []
             for label, t in self._events:

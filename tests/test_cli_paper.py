@@ -72,7 +72,9 @@ def test_report_columns_match_the_closed_forms(paper_dir):
             assert rec["grid"] is not None, what
             err = abs(rec["grid"] - closed) / abs(closed)
             assert err <= rec["grid_rtol"], f"{what}: grid off by {err:.3g}"
-            assert f"{rec['grid_rtol']:.0%}" in html
+            assert rec["grid_pass"] is True, what
+            assert f"<td>{100 * rec['grid_rtol']:g} %</td>" in html
+            assert rec["call_grid"], what
 
 
 def test_paper_bad_format_leaves_nothing(tmp_path, capsys):

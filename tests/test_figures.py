@@ -670,3 +670,43 @@ def test_paper_report_shows_each_figure_file_at_130_dpi(tmp_path):
         scaled = np.asarray(big.resize(im.size, Image.Resampling.LANCZOS), dtype=float)
         # Only the 256 colours differ: by about 0.1 of 255 on average.
         assert np.mean(np.abs(small - scaled)) < 1.0, n
+
+
+# ------------------------------------------------------------ the report's table
+
+
+def test_report_table_tolerances_pass_column_digits_and_stamp():
+    """The table printed a 0.5 % tolerance as "0%" and 2.5 % as "2%", grid values
+    to 10 digits, no pass/fail and no version or date."""
+    import datetime
+    import re
+
+    import heapflow
+    from heapflow.figures.report import grid_digits, headline_rows, render_html
+    from heapflow.paper_numbers import Number
+
+    rows = headline_rows()
+    grid = {}
+    for i, row in enumerate(rows):
+        # Every other one just outside its tolerance.
+        off = 0.5 * row.grid_rtol if i % 2 else 1.5 * row.grid_rtol
+        grid[row.key] = Number(row.closed * (1.0 + off), "test", call="1.0")
+    when = datetime.datetime(2031, 5, 6, 7, 8, tzinfo=datetime.UTC)
+    page = render_html(
+        [], rows, {"exact": None, "grid": grid}, [], PAPER, [], written=when
+    )
+    table = page[page.index("<table>") : page.index("</table>")]
+    assert not re.search(r"\d%", table)  # "0%" for 0.5 %: never a bare "%"
+    tols = re.findall(r"<td>([0-9.]+ %)</td><td class='l", table)
+    assert tols == [f"{100 * row.grid_rtol:g} %" for row in rows]
+    assert {"0.5 %", "2.5 %", "2 %", "5 %"} <= set(tols)
+    verdicts = re.findall(r"<td class='l(?: fail)?'>(pass|FAIL)</td>", page)
+    assert verdicts == ["FAIL" if i % 2 == 0 else "pass" for i in range(len(rows))]
+    assert f"heapflow {heapflow.__version__}, written 2031-05-06 07:08 UTC" in page
+    for k in ("v", "v_u", "theta_f", "r0", "d"):
+        assert f"{k} = " in page
+    # Grid values to the digits their tolerance supports; closed forms to 10.
+    assert grid_digits(0.005) == 5 and grid_digits(0.02) == 4
+    row = rows[0]
+    assert f"<td>{grid[row.key].value:.4g}</td>" in page
+    assert f"<td>{row.closed:.10g}</td>" in page

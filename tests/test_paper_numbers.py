@@ -8,6 +8,7 @@ wrong window or fit shows without running the grid solver.
 from __future__ import annotations
 
 import dataclasses
+import re
 
 import numpy as np
 import pytest
@@ -150,3 +151,85 @@ def test_grid_measurers_recover_case_ii_from_sampled_arrays(exact_runs):
     shifted = {k: 1.02 * v for k, v in ref.items()}
     again = pn.grid_case_ii(sol, shifted)
     assert again["t_1"].value == pytest.approx(numbers["t_1"].value, abs=1e-6)
+
+
+# ------------------------------------------ the report's grid column, reproduced
+
+
+@pytest.fixture(scope="module")
+def report_grid():
+    """The report's own grid runs and its grid column, as ``heapflow paper`` makes
+    them."""
+    from heapflow.config import SolverSpec
+    from heapflow.figures.report import measure_runs, report_runs
+
+    exact_numbers = measure_runs(report_runs("exact"))
+    runs = report_runs("grid")
+    options = SolverSpec(method="grid").options()
+    return runs, measure_runs(runs, ref=exact_numbers, **options)
+
+
+def test_every_grid_number_is_its_printed_public_call(report_grid):
+    """The report fitted corners in windows only it knew (t_3 = 0.8599 there, while
+    the user's diagnostics.front_kinks gives 0.89): each grid number now carries
+    the public call that gives it, and that call, evaluated by the user on the same
+    runs, gives the same float."""
+    import heapflow
+    from heapflow import diagnostics
+
+    runs, measured = report_grid
+    scope = {"np": np, "hf": heapflow, "dg": diagnostics, "pn": pn, "runs": runs}
+    checked = 0
+    for key in ROWS:
+        number = measured[key]
+        assert number.value is not None, key
+        assert number.call, key
+        assert eval(number.call, dict(scope)) == number.value, key
+        checked += 1
+    assert checked == len(ROWS)
+    # The calls are the public API of heapflow.diagnostics, not a private fit.
+    assert "dg.kinks_near(" in measured["i:t_3"].call
+    used = set()
+    for number in measured.values():
+        used |= set(re.findall(r"\bdg\.(\w+)\(", number.call or ""))
+    assert used and used <= set(diagnostics.__all__), used
+
+
+def test_report_prints_each_call_and_its_value(report_grid):
+    import html
+
+    from heapflow.figures.report import render_html
+
+    _, measured = report_grid
+    rows = headline_rows()
+    page = render_html([], rows, {"exact": None, "grid": measured}, [], PAPER, [])
+    for row in rows:
+        number = measured[row.key]
+        assert html.escape(number.call) in page, row.key
+        assert f"= {number.value!r}<pre>" in page, row.key
+    assert "report_runs(&quot;grid&quot;)" in page
+
+
+def test_kinks_near_finds_corners_in_given_windows():
+    from heapflow import diagnostics
+
+    t = np.linspace(0.0, 3.0, 601)
+    y = np.interp(t, [0.0, 1.0, 2.0, 3.0], [0.0, -1.0, -1.2, -2.5])
+    sol = dataclasses.replace(
+        sample_closed_form(
+            exact.empty_constant(PAPER.material, PAPER.r0),
+            paper_problems()["i"][0],
+            t,
+            np.linspace(-1.0, 0.0, 11),
+        ),
+        front=y,
+        stats={},
+    )
+    got = diagnostics.kinks_near(sol, "front", (0.0, 1.05, 1.95, 3.0))
+    assert [c[0] for c in got] == pytest.approx([1.0, 2.0], abs=1e-9)
+    assert [c[1] for c in got] == pytest.approx([-1.0, -1.2], abs=1e-9)
+    assert diagnostics.trace_fit(sol, "front", (0.1, 0.9))[0] == pytest.approx(-1.0)
+    with pytest.raises(ValueError, match="trace = 'foot'"):
+        diagnostics.kinks_near(sol, "foot", (0.0, 1.0, 2.0))
+    with pytest.raises(ValueError, match="at least 3"):
+        diagnostics.kinks_near(sol, "front", (0.0, 1.0))

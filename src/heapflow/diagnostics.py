@@ -9,6 +9,10 @@ Functions first (they take plain arrays), thin wrappers take a Solution:
 - :func:`straight_pieces`: the straight pieces of a sampled profile and their slopes.
 - :func:`front_kinks`, :func:`wall_kinks`, :func:`layer_period`, :func:`wall_height`,
   :func:`mass_defect`: the same on a Solution.
+- :func:`line_corner`, :func:`kinks_near`, :func:`trace_fit`, :func:`profile_slope`:
+  corners, speeds and slopes measured in windows the caller gives (from known,
+  approximate event times): the calls that ``report.html`` prints for its grid
+  column.
 
 NumPy only; no plotting, no xarray.
 """
@@ -21,9 +25,15 @@ __all__ = [
     "foot",
     "front_kinks",
     "kinks",
+    "kinks_near",
     "layer_period",
+    "line_corner",
+    "line_fit",
     "mass_defect",
+    "profile_slope",
     "straight_pieces",
+    "trace_fit",
+    "traces",
     "wall_extrapolate",
     "wall_height",
     "wall_kinks",
@@ -426,3 +436,167 @@ def layer_period(solution, **kw) -> float:
     if xs.size < 3:
         return float("nan")
     return float(np.median(np.abs(np.diff(xs))))
+
+
+# ------------------------------------------------- measured in given windows
+def line_fit(t, y, lo: float, hi: float) -> tuple[float, float]:
+    """Least-squares line ``y = slope t + intercept`` over the samples lo < t < hi.
+
+    Parameters
+    ----------
+    t, y : array_like, shape (n,)
+        Sample times (or positions) and values.
+    lo, hi : float
+        Open interval of the samples used.
+
+    Raises
+    ------
+    ValueError
+        If fewer than 3 samples lie in (lo, hi).
+    """
+    t = np.asarray(t, dtype=float)
+    y = np.asarray(y, dtype=float)
+    sel = (t > lo) & (t < hi)
+    if sel.sum() < 3:
+        raise ValueError(f"fewer than 3 samples on ({lo!r}, {hi!r})")
+    slope, icpt = np.polyfit(t[sel], y[sel], 1)
+    return float(slope), float(icpt)
+
+
+def line_corner(
+    t,
+    y,
+    left: tuple[float, float],
+    right: tuple[float, float],
+    trim: float = 0.2,
+) -> tuple[float, float]:
+    """Corner of a sampled signal that is straight on two adjacent intervals.
+
+    Straight lines are fitted (:func:`line_fit`) to ``y(t)`` on the middle
+    ``1 - 2 trim`` of ``left = (a, b)`` and of ``right = (b', c)``; their
+    intersection is the corner. The smearing of a numerical solution right at the
+    corner does not bias it.
+
+    Parameters
+    ----------
+    t, y : array_like
+        Sorted sample times [T] and values (a position or a height [L]).
+    left, right : (float, float)
+        Intervals [T] on which the signal is straight.
+    trim : float
+        Fraction cut from each end of each interval [-].
+
+    Returns
+    -------
+    (t_corner, y_corner)
+
+    Raises
+    ------
+    ValueError
+        If an interval holds fewer than 3 samples or the two lines are parallel.
+    """
+    (a, b), (b2, c) = left, right
+    sl, cl = line_fit(t, y, a + trim * (b - a), b - trim * (b - a))
+    sr, cr = line_fit(t, y, b2 + trim * (c - b2), c - trim * (c - b2))
+    if sl == sr:
+        raise ValueError("parallel lines: no corner")
+    tc = (cr - cl) / (sl - sr)
+    return float(tc), float(sl * tc + cl)
+
+
+def traces(solution) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(t [T], front x_f [L], wall height h(0, t) [L]) at the finest times held.
+
+    A grid run records the front and h(0, t) at its output times and at
+    ``n_record`` equally spaced times (``stats["record_t"]``, ``"record_front"``,
+    ``"record_wall"``); those are used when present, else the output times.
+    """
+    stats = getattr(solution, "stats", {}) or {}
+    if "record_t" in stats:
+        return (
+            np.asarray(stats["record_t"], dtype=float),
+            np.asarray(stats["record_front"], dtype=float),
+            np.asarray(stats["record_wall"], dtype=float),
+        )
+    return (
+        np.asarray(solution.t, dtype=float),
+        np.asarray(solution.front, dtype=float),
+        wall_height(solution),
+    )
+
+
+def _trace(solution, trace: str) -> tuple[np.ndarray, np.ndarray]:
+    t, front, wall = traces(solution)
+    if trace == "front":
+        return t, front
+    if trace == "wall":
+        return t, wall
+    raise ValueError(f"trace = {trace!r}; allowed: 'front', 'wall'")
+
+
+def kinks_near(
+    solution, trace: str, near, *, trim: float = 0.2
+) -> list[tuple[float, float]]:
+    """Corners of the front or of h(0, t) near known times (see :func:`line_corner`).
+
+    Unlike :func:`front_kinks`, nothing is detected: the caller says where the
+    trace is straight. ``near = (t_0, t_1, ..., t_k)`` are approximate times of
+    successive corners of the trace (e.g. the exact solver's event times), with
+    t_0 and t_k only closing the first and last interval; the trace is taken to be
+    straight on each (t_{j-1}, t_j). Each corner j = 1 ... k - 1 is the
+    intersection of the lines fitted on the middle ``1 - 2 trim`` of (t_{j-1},
+    t_j) and of (t_j, t_{j+1}), so an error in ``near`` moves a window, not the
+    corner.
+
+    Parameters
+    ----------
+    solution : Solution
+        Any run; a grid run's recorded traces are used (:func:`traces`).
+    trace : {"front", "wall"}
+        The front x_f(t) or the wall height h(0, t).
+    near : sequence of float
+        Increasing times [T], at least 3.
+    trim : float
+        Fraction cut from each end of each interval [-].
+
+    Returns
+    -------
+    list of (t_corner [T], y_corner [L]), k - 1 of them.
+
+    Raises
+    ------
+    ValueError
+        Bad ``trace``, fewer than 3 times, or a window with fewer than 3 samples.
+    """
+    t, y = _trace(solution, trace)
+    near = [float(v) for v in near]
+    if len(near) < 3:
+        raise ValueError(f"near = {near!r}; at least 3 increasing times are needed")
+    return [
+        line_corner(t, y, (near[j - 1], near[j]), (near[j], near[j + 1]), trim)
+        for j in range(1, len(near) - 1)
+    ]
+
+
+def trace_fit(solution, trace: str, window: tuple[float, float]) -> tuple[float, float]:
+    """Least-squares line (slope [L/T], intercept [L]) of the front or of h(0, t)
+    over the recorded samples inside ``window = (t_lo, t_hi)`` [T].
+
+    The front's speed downhill is ``-trace_fit(solution, "front", window)[0]``.
+    """
+    t, y = _trace(solution, trace)
+    return line_fit(t, y, *window)
+
+
+def profile_slope(
+    solution, t: float, window: tuple[float, float], field: str = "h"
+) -> float:
+    """Least-squares slope [-] of the cell averages of h (or h + r) over
+    ``window = (x_lo, x_hi)`` [L], at the output time nearest ``t`` [T]."""
+    if field not in ("h", "h+r"):
+        raise ValueError(f"field = {field!r}; allowed: 'h', 'h+r'")
+    i = int(np.argmin(np.abs(np.asarray(solution.t) - t)))
+    y = np.asarray(solution.h[i], dtype=float)
+    if field == "h+r":
+        y = y + np.asarray(solution.r[i], dtype=float)
+    return line_fit(solution.x, y, *window)[0]

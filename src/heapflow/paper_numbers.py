@@ -29,16 +29,21 @@ Dorogovtsev & Mendes, Phys. Rev. E 61, 2909 (2000), Eqs. (e6)-(e13), (i2), (i5),
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
+from .diagnostics import line_corner
+from .diagnostics import traces as _traces
 from .events import EventKind, paper_labels
 
 __all__ = [
+    "CALL_IMPORTS",
     "Number",
     "critical_rate",
+    "evaluate_call",
     "event_times",
     "exact_case_i",
     "exact_case_ii",
@@ -58,11 +63,14 @@ class Number:
     """A measured value and one line saying how it was measured.
 
     ``value`` is None when the run does not contain what is needed (too short, an
-    event missing).
+    event missing). ``call``, for the grid numbers, is the public call (a Python
+    expression of :mod:`heapflow.diagnostics` as ``dg``, NumPy as ``np``, and the
+    run) that gives ``value`` exactly.
     """
 
     value: float | None
     how: str
+    call: str | None = None
 
 
 # ------------------------------------------------------------------ helpers
@@ -125,81 +133,6 @@ def rolling_over_static(sol, t: float | None = None) -> float:
         return float(r.integral()) / float(h.integral())
     i = -1 if t is None else int(np.argmin(np.abs(np.asarray(sol.t) - t)))
     return float(np.sum(sol.r[i])) / float(np.sum(sol.h[i]))
-
-
-def _fit(t: np.ndarray, y: np.ndarray, lo: float, hi: float) -> tuple[float, float]:
-    sel = (t > lo) & (t < hi)
-    if sel.sum() < 3:
-        raise ValueError(f"fewer than 3 samples on ({lo!r}, {hi!r})")
-    slope, icpt = np.polyfit(t[sel], y[sel], 1)
-    return float(slope), float(icpt)
-
-
-def line_corner(
-    t,
-    y,
-    left: tuple[float, float],
-    right: tuple[float, float],
-    trim: float = 0.2,
-) -> tuple[float, float]:
-    """Corner of a sampled signal that is straight on two adjacent intervals.
-
-    Straight lines are fitted to ``y(t)`` on the middle ``1 - 2 trim`` of ``left =
-    (a, b)`` and of ``right = (b', c)``; their intersection is the corner. The
-    smearing of a numerical solution right at the corner does not bias it.
-
-    Parameters
-    ----------
-    t, y : array_like
-        Sorted sample times [T] and values (a position or a height [L]).
-    left, right : (float, float)
-        Intervals [T] on which the signal is straight.
-    trim : float
-        Fraction cut from each end of each interval [-].
-
-    Returns
-    -------
-    (t_corner, y_corner)
-
-    Raises
-    ------
-    ValueError
-        If an interval holds fewer than 3 samples or the two lines are parallel.
-    """
-    t = np.asarray(t, dtype=float)
-    y = np.asarray(y, dtype=float)
-    (a, b), (b2, c) = left, right
-    sl, cl = _fit(t, y, a + trim * (b - a), b - trim * (b - a))
-    sr, cr = _fit(t, y, b2 + trim * (c - b2), c - trim * (c - b2))
-    if sl == sr:
-        raise ValueError("parallel lines: no corner")
-    tc = (cr - cl) / (sl - sr)
-    return float(tc), float(sl * tc + cl)
-
-
-def _traces(sol) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(t, front, wall height) at the finest times the run recorded them."""
-    stats = getattr(sol, "stats", {}) or {}
-    if "record_t" in stats:
-        return (
-            np.asarray(stats["record_t"], dtype=float),
-            np.asarray(stats["record_front"], dtype=float),
-            np.asarray(stats["record_wall"], dtype=float),
-        )
-    return (
-        np.asarray(sol.t, dtype=float),
-        np.asarray(sol.front, dtype=float),
-        np.asarray(sol.diagnostics["wall_height"], dtype=float),
-    )
-
-
-def _slope_fit(sol, t: float, field: str, x_lo: float, x_hi: float) -> float:
-    """Least-squares slope of h (or h + r) over x_lo < x < x_hi at the output time
-    nearest ``t`` [-]."""
-    i = int(np.argmin(np.abs(np.asarray(sol.t) - t)))
-    x = np.asarray(sol.x)
-    y = np.asarray(sol.h[i]) + (np.asarray(sol.r[i]) if field == "h+r" else 0.0)
-    return _fit(x, y, x_lo, x_hi)[0]
 
 
 def _safe(f: Callable[[], float | None]) -> float | None:
@@ -433,17 +366,79 @@ def critical_rate(
 
 
 # ---------------------------------------------------------------- grid runs
+#
+# Each grid number is one public call of heapflow.diagnostics (or a short
+# expression of such calls), evaluated here and recorded as text in Number.call:
+# a user who evaluates that text on the same run gets the same float. The window
+# times in the calls are the reference times rounded to 6 significant digits (the
+# windows only place the fits), so the printed text is exactly what is computed.
 
 
-def _ref(ref: Mapping[str, float], key: str) -> float:
-    value = ref[key]
-    if value is None:
-        raise KeyError(key)
-    return float(value)
+def _r6(x: float) -> float:
+    """``x`` rounded to 6 significant digits; ``repr`` of it prints those digits."""
+    return float(f"{float(x):.6g}")
+
+
+def _tuple(xs: Sequence[float]) -> str:
+    return "(" + ", ".join(repr(x) for x in xs) + ")"
+
+
+#: The imports that the recorded calls (``Number.call``) assume.
+CALL_IMPORTS = (
+    "import numpy as np",
+    "import heapflow as hf",
+    "from heapflow import diagnostics as dg",
+    "from heapflow import paper_numbers as pn",
+)
+
+
+def evaluate_call(expr: str, names: Mapping[str, object] | None = None):
+    """The value of a recorded call ``expr`` (see :data:`CALL_IMPORTS`), with
+    ``names`` (the runs) bound besides ``np``, ``hf``, ``dg`` and ``pn``."""
+    from types import SimpleNamespace
+
+    from . import diagnostics, params
+    from .solve import solve
+
+    # The names of ``heapflow`` that the calls use (the package itself sits above
+    # this layer): the same objects as hf.solve, hf.Problem, ...
+    hf = SimpleNamespace(
+        solve=solve,
+        **{k: getattr(params, k) for k in ("Problem", "Material", "LinearInflow")},
+    )
+    scope = {"np": np, "hf": hf, "dg": diagnostics, "pn": _this_module()}
+    scope.update(names or {})
+    # The text is ours (built in this module and heapflow.figures.report), so the
+    # printed call is what was computed.
+    return eval(expr, scope)
+
+
+def _this_module():
+    import sys
+
+    return sys.modules[__name__]
+
+
+def _evaluated(expr: str, names: Mapping[str, object]) -> float | None:
+    return _safe(lambda: evaluate_call(expr, names))
+
+
+def _grid_number(expr: str, how: str, names: Mapping[str, object]) -> Number:
+    return Number(_evaluated(expr, names), how, call=expr)
+
+
+def _near(tr: Mapping[int, float], first: int, step: int = 2) -> tuple[float, ...]:
+    """tr[first], tr[first + step], ... while present, rounded (:func:`_r6`)."""
+    out = []
+    n = first
+    while n in tr:
+        out.append(_r6(tr[n]))
+        n += step
+    return tuple(out)
 
 
 def grid_case_i(
-    sol, ref: Mapping[str, float], n_max: int = 6, m_max: int = 3
+    sol, ref: Mapping[str, float], n_max: int = 6, m_max: int = 3, name: str = "sol"
 ) -> dict[str, Number]:
     """Headline numbers of case (i) measured on the arrays of a run.
 
@@ -452,156 +447,189 @@ def grid_case_i(
     sol : Solution
         A run of case (i) with arrays (a grid run; any Solution works).
     ref : mapping
-        Reference instants ``"t_1"`` ... ``"t_{n_max + 1}"`` [T] that place the fit
+        Reference instants ``"t_1"`` ... ``"t_{n_max + 2}"`` [T] that place the fit
         windows (the exact solver's measured values). The grid's numbers are the
         corners of its own traces, so an error in ``ref`` moves a window, not the
         result.
+    name : str
+        The name of ``sol`` in the recorded calls (``Number.call``).
     """
     th = sol.problem.material.theta_f
-    t, front, wall = _traces(sol)
+    v_u = sol.problem.material.v_u
     tr = {0: 0.0}
     for n in range(1, n_max + 3):
-        if ref.get(f"t_{n}") is not None:
-            tr[n] = float(ref[f"t_{n}"])
+        if ref.get(f"t_{n}") is None:
+            break
+        tr[n] = float(ref[f"t_{n}"])
+    names = _scope(sol, name)
+    # The front is straight between successive odd events (and t_0 = 0), h(0, t)
+    # between successive even ones: t_n is a corner of the one or the other.
+    near = {"front": (0.0, *_near(tr, 1)), "wall": _near(tr, 0)}
+    calls = {k: f"dg.kinks_near({name}, {k!r}, {_tuple(v)})" for k, v in near.items()}
+    how_t = (
+        "corner of the grid {}: straight-line fits on the middle 60 % of the "
+        "intervals between the listed times (the exact solver's event times, to 6 "
+        "digits), intersected"
+    )
     out: dict[str, Number] = {}
-    corners: dict[int, tuple[float, float]] = {}
     for n in range(1, n_max + 1):
-        # The front is straight between successive odd events, h(0, t) between
-        # successive even ones: t_n is a corner of the one or the other.
-        y = front if n % 2 else wall
-        c = None
-        if n in tr and n + 2 in tr:
-            window = (tr[max(n - 2, 0)], tr[n]), (tr[n], tr[n + 2])
-            c = _safe_pair(lambda y=y, w=window: line_corner(t, y, *w))
-        if c is not None:
-            corners[n] = c
-        trace = "front x_f(t)" if n % 2 else "wall height h(0, t)"
-        out[f"t_{n}"] = Number(
-            None if c is None else c[0],
-            f"corner of the grid {trace}: straight-line fits on the middle 60 % of "
-            "the adjacent intervals (bounded by the exact solver's event "
-            "times), intersected",
+        trace = "front" if n % 2 else "wall"
+        k = (n - 1) // 2 if n % 2 else n // 2 - 1
+        what = "front x_f(t)" if n % 2 else "wall height h(0, t)"
+        out[f"t_{n}"] = _grid_number(
+            f"{calls[trace]}[{k}][0]", how_t.format(what), names
         )
-    xs = []
     for m in range(1, m_max + 1):
-        c = corners.get(2 * m - 1)
-        xs.append(None if c is None else c[1])
-        out[f"x_{m}"] = Number(xs[-1], "position of the same corner of x_f(t)")
+        out[f"x_{m}"] = _grid_number(
+            f"{calls['front']}[{m - 1}][1]",
+            "position of the same corner of x_f(t)",
+            names,
+        )
+    t, front, _ = _traces(sol)
     for m in range(1, m_max + 1):
-
-        def slope(m=m):
-            t_s = 0.5 * (tr[2 * m - 2] + tr[2 * m - 1])
+        expr = None
+        if 2 * m - 1 in tr:
+            t_s = _r6(0.5 * (tr[2 * m - 2] + tr[2 * m - 1]))
             xf = float(np.interp(t_s, t, front))
-            return _slope_fit(sol, t_s, "h", 0.9 * xf, 0.1 * xf) / th
-
-        out[f"theta_h/theta_f (m={m})"] = Number(
-            _safe(slope),
-            "least-squares slope of the cell averages of h on 0.9 x_f < x < 0.1 x_f, "
-            "at the output time nearest the middle of the interval",
+            win = (_r6(0.9 * xf), _r6(0.1 * xf))
+            expr = f"dg.profile_slope({name}, {t_s!r}, {_tuple(win)}) / {th!r}"
+        out[f"theta_h/theta_f (m={m})"] = (
+            _grid_number(
+                expr,
+                "least-squares slope of the cell averages of h on 0.9 x_f < x < "
+                "0.1 x_f, at the output time nearest the middle of (t_{2m-2}, "
+                "t_{2m-1}), over theta_f",
+                names,
+            )
+            if expr
+            else Number(None, "")
         )
     for m in range(1, m_max):
-
-        def slope(m=m):
-            t_s = 0.5 * (tr[2 * m - 1] + tr[2 * m])
-            v_u = sol.problem.material.v_u
+        expr = None
+        if 2 * m in tr:
+            t_s = _r6(0.5 * (tr[2 * m - 1] + tr[2 * m]))
             xb = v_u * (t_s - tr[2 * m])  # the uphill break, still short of the wall
-            return _slope_fit(sol, t_s, "h+r", 0.8 * xb, 0.1 * xb) / th
-
-        out[f"theta_h+r/theta_f wall (m={m})"] = Number(
-            _safe(slope),
-            "least-squares slope of h + r between the uphill break and the wall "
-            "(0.8 x_b < x < 0.1 x_b)",
+            win = (_r6(0.8 * xb), _r6(0.1 * xb))
+            expr = f"dg.profile_slope({name}, {t_s!r}, {_tuple(win)}, 'h+r') / {th!r}"
+        out[f"theta_h+r/theta_f wall (m={m})"] = (
+            _grid_number(
+                expr,
+                "least-squares slope of h + r between the uphill break and the wall "
+                "(0.8 x_b < x < 0.1 x_b), over theta_f",
+                names,
+            )
+            if expr
+            else Number(None, "")
         )
-    good = [x for x in xs if x is not None]
-    out["layer period L"] = Number(
-        float(np.mean(-np.diff(good))) if len(good) >= 2 else None,
+    out["layer period L"] = _grid_number(
+        f"-np.mean(np.diff([c[1] for c in {calls['front']}[:{m_max}]]))",
         "mean spacing of the corners x_m of the grid front",
+        names,
     )
-    walls = [corners[2 * m][1] for m in range(1, m_max + 1) if 2 * m in corners]
-    out["layer thickness"] = Number(
-        float(np.mean(np.diff(walls))) if len(walls) >= 2 else None,
+    out["layer thickness"] = _grid_number(
+        f"np.mean(np.diff([c[1] for c in {calls['wall']}[:{m_max}]]))",
         "mean rise of h(0, t) between its successive corners",
+        names,
     )
-
-    def v_d():
-        return -_fit(t, front, *_middle(tr[1], tr[3], 0.2))[0]
-
-    out["v_d on (t_1, t_3)"] = Number(
-        _safe(v_d),
-        "least-squares speed of the grid front on the middle 60 % of (t_1, t_3)",
+    v_d = None
+    if 3 in tr:
+        lo, hi = _middle(tr[1], tr[3], 0.2)
+        v_d = f"-dg.trace_fit({name}, 'front', {_tuple((_r6(lo), _r6(hi)))})[0]"
+    out["v_d on (t_1, t_3)"] = (
+        _grid_number(
+            v_d,
+            "least-squares speed of the grid front on the middle 60 % of (t_1, t_3)",
+            names,
+        )
+        if v_d
+        else Number(None, "")
     )
     return out
+
+
+def _scope(sol, name: str) -> dict[str, object]:
+    """The names a recorded call needs: ``name`` is an identifier ("sol") or one
+    item of a mapping ('runs["i"]')."""
+    m = re.fullmatch(r"(\w+)\[(['\"])(.+)\2\]", name)
+    if m:
+        return {m.group(1): {m.group(3): sol}}
+    if not name.isidentifier():
+        raise ValueError(f"name = {name!r}; allowed: an identifier or 'runs[\"key\"]'")
+    return {name: sol}
 
 
 def _middle(a: float, b: float, trim: float) -> tuple[float, float]:
     return a + trim * (b - a), b - trim * (b - a)
 
 
-def _safe_pair(f) -> tuple[float, float] | None:
-    try:
-        return f()
-    except (ValueError, IndexError, KeyError, TypeError):
-        return None
-
-
-def grid_case_ii(sol, ref: Mapping[str, float]) -> dict[str, Number]:
+def grid_case_ii(sol, ref: Mapping[str, float], name: str = "sol") -> dict[str, Number]:
     """Headline numbers of case (ii) measured on the arrays of a run.
 
     ``ref`` holds reference instants by row name (``"t_-1"``, ``"t_1^-"``, ...,
     ``"t_3"``, and ``"t_4^-"``, ``"t_5^-"`` to close the last windows), as measured
-    by the exact solver; they only place the fit windows.
+    by the exact solver; they only place the fit windows. ``name`` is the name of
+    ``sol`` in the recorded calls.
     """
-    t, front, wall = _traces(sol)
+    t, _, _ = _traces(sol)
     r = {k: float(v) for k, v in ref.items() if v is not None}
-    out: dict[str, Number] = {}
-    # The front: still at -d, then a jump at speed v, still, moving, still, moving.
-    front_seq = ["t_0s", "t_-1", "t_1^-", "t_1", "t_3^-", "t_3", "t_5^-"]
     r.setdefault("t_0s", 0.0)
     r.setdefault("t_end", float(t[-1]))
+    names = _scope(sol, name)
+    # The front: still at -d, then a jump at speed v, still, moving, still, moving.
     # The wall height is straight between t_0, t_2^-, t_2, t_4^-.
-    wall_seq = ["t_0s", "t_0", "t_2^-", "t_2", "t_4^-", "t_end"]
-    how_front = (
-        "corner of the grid front x_f(t): straight-line fits on the middle 60 % of "
-        "the adjacent intervals (bounded by the exact solver's event "
-        "times), intersected"
-    )
-    how_wall = (
-        "corner of the grid wall height h(0, t): straight-line fits on the middle "
-        "60 % of the adjacent intervals (bounded by the exact solver's event "
-        "times), intersected"
-    )
-    for seq, y, how, names in (
-        (front_seq, front, how_front, front_seq[1:-1]),
-        (wall_seq, wall, how_wall, ("t_0", "t_2^-", "t_2")),
-    ):
-        for i, name in enumerate(seq):
-            if name not in names:
+    seqs = {
+        "front": ["t_0s", "t_-1", "t_1^-", "t_1", "t_3^-", "t_3", "t_5^-"],
+        "wall": ["t_0s", "t_0", "t_2^-", "t_2", "t_4^-", "t_end"],
+    }
+    out: dict[str, Number] = {}
+    for trace, seq in seqs.items():
+        # The times present, in order, up to the first one missing.
+        known = []
+        for key in seq:
+            if key not in r:
+                break
+            known.append(key)
+        near = _tuple([_r6(r[k]) for k in known])
+        what = "front x_f(t)" if trace == "front" else "wall height h(0, t)"
+        rows = seqs[trace][1:-1] if trace == "front" else ("t_0", "t_2^-", "t_2")
+        for key in rows:
+            if key not in known[1:-1]:
+                out[key] = Number(None, "")
                 continue
-            c = _safe_pair(
-                lambda i=i, seq=seq, y=y: line_corner(
-                    t, y, (r[seq[i - 1]], r[seq[i]]), (r[seq[i]], r[seq[i + 1]])
-                )
+            j = known.index(key) - 1
+            out[key] = _grid_number(
+                f"dg.kinks_near({name}, {trace!r}, {near})[{j}][0]",
+                f"corner of the grid {what}: straight-line fits on the middle 60 % of "
+                "the intervals between the listed times (the exact solver's event "
+                "times, to 6 digits), intersected",
+                names,
             )
-            out[name] = Number(None if c is None else c[0], how)
     for m in (1, 2):
         a = out.get(f"t_{2 * m - 1}^-")
         b = out.get(f"t_{2 * m - 1}")
-        va = None if a is None else a.value
-        vb = None if b is None else b.value
-        out[f"motionless interval t_{2 * m - 1} - t_{2 * m - 1}^-"] = Number(
-            None if va is None or vb is None else vb - va,
-            "difference of the two corners of the grid front that bound the plateau",
+        ok = a is not None and b is not None and a.call and b.call
+        out[f"motionless interval t_{2 * m - 1} - t_{2 * m - 1}^-"] = (
+            _grid_number(
+                f"{b.call} - {a.call}",
+                "difference of the two corners of the grid front that bound the "
+                "plateau",
+                names,
+            )
+            if ok
+            else Number(None, "")
         )
     return out
 
 
-def grid_case_linear(sol) -> dict[str, Number]:
+def grid_case_linear(sol, name: str = "sol") -> dict[str, Number]:
     """Front speed of case (i') measured on the arrays of a run."""
-    t, front, _ = _traces(sol)
+    t, _, _ = _traces(sol)
     T = float(t[-1])
+    win = _tuple((_r6(0.25 * T), _r6(0.75 * T)))
     return {
-        "v_d at v0 = v0*": Number(
-            _safe(lambda: -_fit(t, front, 0.25 * T, 0.75 * T)[0]),
+        "v_d at v0 = v0*": _grid_number(
+            f"-dg.trace_fit({name}, 'front', {win})[0]",
             "least-squares speed of the grid front on (t_end/4, 3 t_end/4)",
+            _scope(sol, name),
         )
     }

@@ -20,7 +20,24 @@ import numpy as np
 
 from .params import TableInflow
 
-__all__ = ["MIN_PULSE_SHARE", "Pulse", "ResolutionWarning", "inflow_pulses"]
+__all__ = [
+    "DEFAULT_CELLS_PER_LAYER",
+    "DEFAULT_DX_RULE",
+    "MIN_PULSE_SHARE",
+    "Pulse",
+    "ResolutionWarning",
+    "inflow_pulses",
+]
+
+#: Cells per layer width in the grid solver's default dx with its default scheme,
+#: "characteristic": dx = L / 80, L = (v + v_u) r0 / (v_u theta_f) the layer width
+#: of Eq. (e8) with r0 the mean inflow (and at most 1/400 of the pile's expected
+#: extent; finer where a short inflow pulse needs it). ``heapflow.grid.solver``
+#: applies it; ``tests/test_default_dx.py`` checks that the two agree.
+DEFAULT_CELLS_PER_LAYER = 80
+#: The default dx as every text quotes it (README, docs, the explorer, ``heapflow
+#: config``, ``report.html``); a test refuses other wordings.
+DEFAULT_DX_RULE = f"layer width / {DEFAULT_CELLS_PER_LAYER}"
 
 #: A pulse counts when the grains it pours above its base are at least this share
 #: of all the grains of the problem by t_end (initial pile + poured): the grid's

@@ -327,8 +327,9 @@ def _measure_solvers(params, methods, bar):
     instants of Figs. 1 and 5 among their output times.
     """
     from ..config import SolverSpec
-    from .data import figure_1_data, figure_5_data
-    from .report import measure_runs, run_cases
+    from ..physics import layer_width
+    from ..resolution import DEFAULT_CELLS_PER_LAYER, DEFAULT_DX_RULE
+    from .report import measure_runs, report_runs
 
     measured: dict[str, dict | None] = {"exact": None, "grid": None}
     grid_runs: dict = {}
@@ -342,20 +343,13 @@ def _measure_solvers(params, methods, bar):
             )
     if methods.get("exact"):
         bar.set_postfix_str("exact solver")
-        # The exact numbers are read off the dense output and the events: two
-        # output times on two nodes are enough.
-        runs = run_cases(params, "exact", n_eval=2, nx=2)
-        measured["exact"] = measure_runs(runs, params)
+        measured["exact"] = measure_runs(report_runs("exact", params), params)
         bar.update()
     if methods.get("grid"):
         bar.set_postfix_str("grid solver")
         # The same default options as `heapflow run`.
         options = SolverSpec(method="grid").options()
-        extra = {
-            "i": [p.t for p in figure_1_data(params).panels],
-            "ii": [p.t for p in figure_5_data(params).panels],
-        }
-        grid_runs = run_cases(params, "grid", extra, **options)
+        grid_runs = report_runs("grid", params)
         if measured["exact"] is not None:
             measured["grid"] = measure_runs(
                 grid_runs, params, ref=measured["exact"], **options
@@ -368,7 +362,9 @@ def _measure_solvers(params, methods, bar):
         dx = grid_runs["i"].options.get("dx")
         notes.append(
             f"Grid runs: scheme {options.get('scheme')}, dx = {dx:.4g} [L] in case "
-            "(i) (the layer width over 40), default CFL number."
+            f"(i) (the default dx, {DEFAULT_DX_RULE}: "
+            f"{layer_width(params.material, params.r0):.4g} / "
+            f"{DEFAULT_CELLS_PER_LAYER}), default CFL number."
         )
         bar.update()
     return measured, grid_runs, notes

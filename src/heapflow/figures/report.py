@@ -12,8 +12,10 @@ measured is None, printed as an em dash: no number is made up.
 from __future__ import annotations
 
 import base64
+import datetime
 import html
 import importlib.util
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 
@@ -31,7 +33,9 @@ __all__ = [
     "measure_runs",
     "module_exists",
     "paper_problems",
+    "pass_fail",
     "render_html",
+    "report_runs",
     "run_cases",
     "table_records",
 ]
@@ -216,6 +220,33 @@ def run_cases(
     return out
 
 
+def report_runs(method: str = "grid", params: PaperParams = PAPER):
+    """The runs behind the ``method`` column of ``report.html``, as it makes them.
+
+    Grid: the default options of ``heapflow run`` (so the default dx), 401 equally
+    spaced output times plus the panel instants of Figs. 1 and 5 (the figures draw
+    these runs). Exact: two output times on two nodes (its numbers are read off
+    the dense output and the events). The recorded calls of the grid column
+    (``Number.call``) name these runs ``runs``.
+
+    Returns
+    -------
+    dict of case to Solution
+    """
+    if method == "exact":
+        return run_cases(params, "exact", n_eval=2, nx=2)
+    if method != "grid":
+        raise ValueError(f"method = {method!r}; allowed: 'exact', 'grid'")
+    from ..config import SolverSpec
+    from .data import figure_1_data, figure_5_data
+
+    extra = {
+        "i": [p.t for p in figure_1_data(params).panels],
+        "ii": [p.t for p in figure_5_data(params).panels],
+    }
+    return run_cases(params, "grid", extra, **SolverSpec(method="grid").options())
+
+
 def measure_runs(
     runs: Mapping[str, object],
     params: PaperParams = PAPER,
@@ -268,23 +299,38 @@ def measure_runs(
         ref_i = {k[2:]: v.value for k, v in ref.items() if k.startswith("i:")}
         ref_ii = {k[3:]: v.value for k, v in ref.items() if k.startswith("ii:")}
         parts = {
-            "i": pn.grid_case_i(runs["i"], ref_i),
-            "i'": pn.grid_case_linear(runs["i'"]),
-            "ii": pn.grid_case_ii(runs["ii"], ref_ii),
+            "i": pn.grid_case_i(runs["i"], ref_i, name='runs["i"]'),
+            "i'": pn.grid_case_linear(runs["i'"], name='runs["i\'"]'),
+            "ii": pn.grid_case_ii(runs["ii"], ref_ii, name='runs["ii"]'),
         }
         lo, hi, rtol = v0s / 2, v0s * 2, 1e-4
     for case, numbers in parts.items():
         for name, number in numbers.items():
             out[f"{case}:{name}"] = number
-    try:
-        v0, n_runs = pn.critical_rate(run_linear, lo, hi, rtol=rtol)
-    except ValueError:
-        v0, n_runs = None, 0
-    out["i':v0*"] = pn.Number(
-        v0,
-        f"root of log(int r / int h) in log v0 by Brent's method, over {n_runs} "
-        f"short {method} runs of case (i')",
+    how_v0 = (
+        "root of log(int r / int h) in log v0 by Brent's method, over {} short "
+        f"{method} runs of case (i')"
     )
+    if method == "exact":
+        try:
+            v0, n_runs = pn.critical_rate(run_linear, lo, hi, rtol=rtol)
+        except ValueError:
+            v0, n_runs = None, 0
+        out["i':v0*"] = pn.Number(v0, how_v0.format(n_runs))
+    else:
+        # The same runs as run_linear, written out as the call a user can make.
+        kw = ", ".join(f"{k}={v!r}" for k, v in {**options, "n_record": 3}.items())
+        call = (
+            "pn.critical_rate(lambda v0: hf.solve(hf.Problem(material=hf.Material("
+            f"v={mat.v!r}, v_u={mat.v_u!r}, theta_f={mat.theta_f!r}), "
+            "inflow=hf.LinearInflow(v0=v0)), 1.0, method='grid', "
+            f"t_eval=[0.5, 1.0], {kw}), {lo!r}, {hi!r}, rtol={rtol!r})[0]"
+        )
+        try:
+            v0, n_runs = pn.evaluate_call(call.removesuffix("[0]"))
+        except ValueError:
+            v0, n_runs = None, 0
+        out["i':v0*"] = pn.Number(v0, how_v0.format(n_runs), call=call)
     return out
 
 
@@ -306,6 +352,9 @@ def table_records(
             number = table.get(row.key)
             rec[method] = None if number is None else number.value
             rec[f"how_{method}"] = None if number is None else number.how
+        grid = (measured.get("grid") or {}).get(row.key)
+        rec["call_grid"] = None if grid is None else grid.call
+        rec["grid_pass"] = pass_fail(rec["grid"], row)
         out.append(rec)
     return out
 
@@ -313,12 +362,36 @@ def table_records(
 # -------------------------------------------------------------------------- html
 
 
-def _num(x: float | None) -> str:
-    return DASH if x is None else f"{x:.10g}"
+def pass_fail(value: float | None, row: Row) -> bool | None:
+    """Whether a grid value is within ``row.grid_rtol`` (relative) of the closed
+    form; None without a value."""
+    if value is None:
+        return None
+    return abs(value - row.closed) <= row.grid_rtol * abs(row.closed)
 
 
-def _diff(a: float | None, b: float) -> str:
-    return DASH if a is None else f"{a - b:.2e}"
+def _num(x: float | None, digits: int = 10) -> str:
+    return DASH if x is None else f"{x:.{digits}g}"
+
+
+def _pct(rtol: float) -> str:
+    """A relative tolerance in per cent, all its digits: 0.005 -> "0.5 %"."""
+    return f"{100 * rtol:.6g} %"
+
+
+def grid_digits(rtol: float) -> int:
+    """Significant digits a grid value held to ``rtol`` supports: those down to
+    one below the tolerance (0.5 % -> 4, 2 % -> 3... rounded up: 4)."""
+    return max(2, math.ceil(-math.log10(rtol)) + 2)
+
+
+def _rel(a: float | None, b: float, pct: bool = False) -> str:
+    if a is None:
+        return DASH
+    rel = (a - b) / abs(b)
+    if rel == 0.0:
+        return "0"
+    return f"{100 * rel:+.2g} %" if pct else f"{rel:+.1e}"
 
 
 def render_html(
@@ -328,6 +401,7 @@ def render_html(
     movies: list[tuple[str, str]],
     params: PaperParams,
     notes: list[str],
+    written: datetime.datetime | None = None,
 ) -> str:
     """The self-contained report: figures (PNG embedded), captions, the table.
 
@@ -343,8 +417,13 @@ def render_html(
     params : PaperParams
     notes : list of str
         Extra lines (timings, what was skipped).
+    written : datetime, optional
+        When the report was written (default now), printed in UTC.
     """
+    from .._version import __version__
+
     esc = html.escape
+    when = (written or datetime.datetime.now(datetime.UTC)).astimezone(datetime.UTC)
     out = [
         "<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>",
         "<title>heapflow: Dorogovtsev &amp; Mendes, Figs. 1-7</title>",
@@ -352,15 +431,19 @@ def render_html(
         "padding:0 1em;line-height:1.45}img{max-width:100%;border:1px solid #ddd}"
         "table{border-collapse:collapse;font-size:0.9em}td,th{border:1px solid #ccc;"
         "padding:0.2em 0.5em;text-align:right}th{background:#f4f4f4}"
-        "td.l{text-align:left}figure{margin:2em 0}figcaption{font-size:0.95em}"
-        "code{font-size:0.9em}</style></head><body>",
+        "td.l{text-align:left}td.n{white-space:nowrap}figure{margin:2em 0}"
+        "figcaption{font-size:0.95em}"
+        "code{font-size:0.9em}td.fail{color:#b00;font-weight:bold}"
+        "pre{white-space:pre-wrap;font-size:0.85em;background:#f7f7f7;"
+        "padding:0.5em}</style></head><body>",
         "<h1>Evolution of a sandpile in a thick flow regime: the figures</h1>",
         "<p>Dorogovtsev and Mendes, Phys. Rev. E 61, 2909 (2000), reproduced by "
         "<code>heapflow paper</code> from the closed forms of <code>heapflow.exact"
         "</code> (with the corrections of docs/errata.md).</p>",
-        "<p>Parameters: "
-        + ", ".join(f"{esc(k)} = {v:.6g}" for k, v in params.as_dict().items())
-        + "</p>",
+        f"<p class='stamp'>heapflow {esc(__version__)}, written "
+        f"{when:%Y-%m-%d %H:%M} UTC. Parameters: "
+        + ", ".join(f"{esc(k)} = {v:.10g}" for k, v in params.as_dict().items())
+        + ".</p>",
     ]
     for f in figures:
         b64 = base64.b64encode(f["png"]).decode("ascii")
@@ -378,24 +461,28 @@ def render_html(
         out.append("</ul>")
     out.append("<h2>Headline numbers</h2>")
     out.append(
-        "<p>Closed form: the formulas of the paper (with the corrections of "
-        "docs/errata.md). Exact / grid: "
-        "read off runs of <code>heapflow.solve(..., method=...)</code> without "
-        "using the closed forms; the last column says how (the notes below the "
-        f"table). {DASH}: the solver is not available or the number cannot be "
-        "measured on its output. The grid runs use the default options of "
-        "<code>heapflow run</code>; <i>grid tol.</i> is the relative tolerance the "
-        "tests hold the grid column to. The exact column is tested to 1e-10.</p>"
+        f"<p>heapflow {esc(__version__)}, {when:%Y-%m-%d} UTC. Closed form: the "
+        "formulas of the paper (with the corrections of docs/errata.md). Exact / "
+        "grid: read off runs of <code>heapflow.solve(..., method=...)</code> "
+        "without using the closed forms; the last column says how (the notes "
+        f"below the table). {DASH}: the solver is not available or the number "
+        "cannot be measured on its output. The grid runs use the default options "
+        "of <code>heapflow run</code>. Differences are relative, (solver &minus; "
+        "closed) / |closed|. <i>grid tol.</i> is the relative tolerance the tests "
+        "hold the grid column to, and <i>pass</i> says whether the grid value is "
+        "within it; grid values are printed to the digits that tolerance supports "
+        "(the full values, and the call that gives each one, are below and in "
+        "numbers.json). The exact column is tested to 1e-10.</p>"
     )
     out.append(
         "<table><tr><th>case</th><th>quantity</th><th>source</th><th>closed form</th>"
-        "<th>exact solver</th><th>exact - closed</th><th>grid solver</th>"
-        "<th>grid - closed</th><th>grid tol.</th><th>how</th></tr>"
+        "<th>exact solver</th><th>exact rel. diff.</th><th>grid solver</th>"
+        "<th>grid rel. diff.</th><th>grid tol.</th><th>pass</th><th>how</th></tr>"
     )
     notes_how: dict[tuple[str, str], str] = {}
 
     def ref(method: str, number) -> str:
-        if number is None:
+        if number is None or not number.how:
             return ""
         key = (method, number.how)
         if key not in notes_how:
@@ -404,6 +491,7 @@ def render_html(
         tag = notes_how[key]
         return f"<a href='#how-{tag}'>{tag}</a>"
 
+    calls = []
     for row in rows:
         vals, numbers = {}, {}
         for method in ("exact", "grid"):
@@ -413,12 +501,20 @@ def render_html(
         how = " ".join(
             filter(None, (ref("exact", numbers["exact"]), ref("grid", numbers["grid"])))
         )
+        ok = pass_fail(vals["grid"], row)
+        verdict = {None: (DASH, ""), True: ("pass", ""), False: ("FAIL", " fail")}[ok]
+        grid = numbers["grid"]
+        if grid is not None and grid.call and grid.value is not None:
+            calls.append((row, grid))
         out.append(
             f"<tr><td class='l'>{esc(row.case)}</td><td class='l'>{esc(row.name)}</td>"
-            f"<td class='l'>{esc(row.ref)}</td><td>{_num(row.closed)}</td>"
-            f"<td>{_num(vals['exact'])}</td><td>{_diff(vals['exact'], row.closed)}</td>"
-            f"<td>{_num(vals['grid'])}</td><td>{_diff(vals['grid'], row.closed)}</td>"
-            f"<td>{row.grid_rtol:.0%}</td><td class='l'>{how}</td></tr>"
+            f"<td class='l n'>{esc(row.ref)}</td><td>{_num(row.closed)}</td>"
+            f"<td>{_num(vals['exact'])}</td><td>{_rel(vals['exact'], row.closed)}</td>"
+            f"<td>{_num(vals['grid'], grid_digits(row.grid_rtol))}</td>"
+            f"<td>{_rel(vals['grid'], row.closed, pct=True)}</td>"
+            f"<td>{_pct(row.grid_rtol)}</td>"
+            f"<td class='l{verdict[1]}'>{verdict[0]}</td>"
+            f"<td class='l'>{how}</td></tr>"
         )
     out.append("</table>")
     if notes_how:
@@ -427,6 +523,28 @@ def render_html(
             out.append(
                 f"<li id='how-{tag}'><b>{tag}</b> ({esc(method)} solver): "
                 f"{esc(text)}.</li>"
+            )
+        out.append("</ul>")
+    if calls:
+        out.append(
+            "<h3 id='reproduce'>Reproducing the grid column</h3><p>Each grid value "
+            "is the value of the expression below, evaluated on the report's own "
+            "grid runs (the same floats, to the last bit). The window times in "
+            "the calls are the exact solver's event times to 6 digits; they only "
+            "place the fits. <code>heapflow.diagnostics.front_kinks</code> finds "
+            "corners by itself on the output times alone, with a wide window, and "
+            "so gives rougher times (a few per cent off in case (i)).</p>"
+        )
+        setup = [
+            *pn.CALL_IMPORTS,
+            "from heapflow.figures.report import report_runs",
+            'runs = report_runs("grid")  # {"i": Solution, "i\'": ..., "ii": ...}',
+        ]
+        out.append("<pre>" + esc("\n".join(setup)) + "</pre><ul class='calls'>")
+        for row, grid in calls:
+            out.append(
+                f"<li><b>{esc(row.case)}: {esc(row.name)}</b> = "
+                f"{grid.value!r}<pre>{esc(grid.call)}</pre></li>"
             )
         out.append("</ul>")
     if notes:

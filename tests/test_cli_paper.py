@@ -75,6 +75,10 @@ def test_report_columns_match_the_closed_forms(paper_dir):
             assert rec["grid_pass"] is True, what
             assert f"<td>{100 * rec['grid_rtol']:g} %</td>" in html
             assert rec["call_grid"], what
+    if methods["grid"]:
+        from heapflow.resolution import DEFAULT_DX_RULE
+
+        assert f"(the default dx, {DEFAULT_DX_RULE}: 0.26 / 80)" in html
 
 
 def test_paper_bad_format_leaves_nothing(tmp_path, capsys):

@@ -99,8 +99,9 @@ class SolverSpec:
     method : {"grid", "exact"}
         Finite volumes, or the exact event-driven solver.
     dx : float or None
-        Cell width of the grid method [L], > 0; None: the solver's default (the
-        layer width over 80 for the characteristic scheme).
+        Cell width of the grid method [L], > 0; None: the solver's default
+        (layer width / 80 with the characteristic scheme,
+        :data:`heapflow.resolution.DEFAULT_DX_RULE`).
     cfl : float or None
         Courant number max(v, v_u) dt / dx of the grid method [-], in (0, 1]
         ((0, 0.5] for "muscl"); None: the solver's default.

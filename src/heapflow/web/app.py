@@ -238,7 +238,7 @@ class ExplorerApp:
             sizing_mode="stretch_width",
         )
         self.dx = w.FloatInput(
-            name="dx, grid cell width [L] (empty: L/40)",
+            name="dx, grid cell width [L] (empty: layer width / 80)",
             value=None,
             step=0.001,
             css_classes=["hf-dx"],

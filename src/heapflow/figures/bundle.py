@@ -251,7 +251,8 @@ def _write_paper(
             encoding="utf-8",
         )
         notes.append(
-            "The table as JSON: numbers.json (closed, exact, grid, grid_rtol, how)."
+            "The table as JSON: numbers.json (closed, exact, grid, grid_rtol, "
+            "grid_pass, how, call_grid)."
         )
         notes.append(
             f"Written in {time.perf_counter() - start:.1f} s by heapflow paper."

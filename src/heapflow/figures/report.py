@@ -435,7 +435,8 @@ def render_html(
         "figcaption{font-size:0.95em}"
         "code{font-size:0.9em}td.fail{color:#b00;font-weight:bold}"
         "pre{white-space:pre-wrap;font-size:0.85em;background:#f7f7f7;"
-        "padding:0.5em}</style></head><body>",
+        "padding:0.5em}ul.calls pre{margin:0.15em 0 0.5em;padding:0.3em}"
+        "</style></head><body>",
         "<h1>Evolution of a sandpile in a thick flow regime: the figures</h1>",
         "<p>Dorogovtsev and Mendes, Phys. Rev. E 61, 2909 (2000), reproduced by "
         "<code>heapflow paper</code> from the closed forms of <code>heapflow.exact"

@@ -124,3 +124,30 @@ def test_paper_signal_in_the_first_movie_frame_exits_cleanly(
     assert ("interrupted" if signame == "SIGINT" else "terminated") in err
     assert list(tmp_path.iterdir()) == []
     assert signal.getsignal(signal.SIGTERM) == before
+
+
+def test_report_grid_numbers_are_reproduced_by_their_printed_calls(paper_dir):
+    """A user who runs the report's printed setup and calls gets the very numbers of
+    numbers.json (and so of report.html), float for float."""
+    import html as html_mod
+    import json
+
+    import numpy as np
+
+    import heapflow
+    from heapflow import diagnostics
+    from heapflow import paper_numbers as pn
+    from heapflow.figures.report import report_runs
+
+    methods = available_methods()
+    if not (methods["grid"] and methods["exact"]):
+        pytest.skip("needs both solvers")
+    _, out, _ = paper_dir
+    table = json.loads((out / "numbers.json").read_text())["rows"]
+    page = (out / "report.html").read_text()
+    runs = report_runs("grid")
+    scope = {"np": np, "hf": heapflow, "dg": diagnostics, "pn": pn, "runs": runs}
+    for rec in table:
+        what = f"{rec['case']}:{rec['name']}"
+        assert html_mod.escape(rec["call_grid"]) in page, what
+        assert eval(rec["call_grid"], dict(scope)) == rec["grid"], what

@@ -220,7 +220,7 @@ def test_kinks_near_finds_corners_in_given_windows():
             exact.empty_constant(PAPER.material, PAPER.r0),
             paper_problems()["i"][0],
             t,
-            np.linspace(-1.0, 0.0, 11),
+            np.linspace(-1.0, 0.0, 201),
         ),
         front=y,
         stats={},
@@ -233,3 +233,9 @@ def test_kinks_near_finds_corners_in_given_windows():
         diagnostics.kinks_near(sol, "foot", (0.0, 1.0, 2.0))
     with pytest.raises(ValueError, match="at least 3"):
         diagnostics.kinks_near(sol, "front", (0.0, 1.0))
+    # h of case (i) at t = 0.13 < t_1: the slope of Eq. (e12), m = 1, behind the jump.
+    row = ROWS["i:theta_h/theta_f (m=1)"]
+    slope = diagnostics.profile_slope(sol, 0.13, (-0.1, -0.02))
+    assert slope / PAPER.theta_f == pytest.approx(row.closed, rel=1e-9)
+    with pytest.raises(ValueError, match="field = 'r'"):
+        diagnostics.profile_slope(sol, 0.13, (-0.1, -0.02), field="r")

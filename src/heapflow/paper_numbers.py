@@ -14,7 +14,12 @@ the closed forms is a test of the solver.
   times are corners of the front trajectory and of the wall height h(0, t), found by
   intersecting straight-line fits on either side; slopes are least-squares fits of the
   cell averages. The fit windows are placed with reference event times (those the
-  exact solver measured), since the grid's own event detection is weak.
+  exact solver measured, to 6 digits), since the grid's own event detection is
+  weak. Each number is one public call of :mod:`heapflow.diagnostics`
+  (:func:`~heapflow.diagnostics.kinks_near`, ``trace_fit``, ``profile_slope``),
+  kept as text in ``Number.call``: evaluated by a user on the same run
+  (:func:`evaluate_call`, or plain ``eval`` after :data:`CALL_IMPORTS`), it gives
+  the same float.
 - :func:`critical_rate`: v0* of case (i'), the input rate at which as many grains
   roll as rest, as the root of log(int r / int h) over runs of any solver.
 

@@ -5,8 +5,11 @@
 :func:`measure_runs` reads the same numbers off those runs with
 :mod:`heapflow.paper_numbers`, independently of the closed forms: the exact solver's
 from its event kinds and dense output, the grid solver's from its arrays (with the
-fit windows placed by the exact solver's event times). A number that cannot be
-measured is None, printed as an em dash: no number is made up.
+fit windows placed by the exact solver's event times) by public calls of
+:mod:`heapflow.diagnostics` that ``report.html`` prints, to be rerun on
+:func:`report_runs`. A number that cannot be measured is None, printed as an em
+dash: no number is made up. :func:`pass_fail` checks a grid value against its
+row's tolerance.
 """
 
 from __future__ import annotations

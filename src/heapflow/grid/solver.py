@@ -24,7 +24,7 @@ from ..diagnostics import kinks, wall_extrapolate
 from ..events import Event, EventKind
 from ..params import Model, Problem, TableInflow, _cumulative_square
 from ..physics import deposit_slope, layer_width
-from ..resolution import ResolutionWarning, inflow_pulses
+from ..resolution import DEFAULT_CELLS_PER_LAYER, ResolutionWarning, inflow_pulses
 from ..solution import Solution
 
 __all__ = [
@@ -661,7 +661,8 @@ def solve_grid(
         # The characteristic scheme's step is dx / v, several times longer than
         # the Courant-limited ones: twice the resolution for about the same work.
         # Richardson's dx is that of its coarse run (its fine run has dx / 2).
-        per = 80.0 if scheme == "characteristic" else 40.0
+        per = float(DEFAULT_CELLS_PER_LAYER)
+        per /= 1.0 if scheme == "characteristic" else 2.0
         guesses = [length / (5.0 * per)] if length > 0 else []
         if r_scale > 0.0:
             guesses.append(layer_width(mat, r_scale) / per)

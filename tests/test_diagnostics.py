@@ -181,6 +181,21 @@ def test_window_slopes_from_running_sums_are_the_least_squares_lines(m, monkeypa
     ] * (m + 1)
 
 
+@pytest.mark.parametrize("m", [5, 41, 301])
+def test_a_noisy_signal_s_window_slopes_are_the_least_squares_lines(m):
+    """A noisy signal's fits (direct=False) come from running sums over longer
+    blocks once the job exceeds _SMALL_WORK: _line's slopes to 1e-9 of the largest
+    all the same."""
+    rng = np.random.default_rng(m + 1)
+    t = 100.0 + np.sort(rng.uniform(0.0, 50.0, 20_000))
+    y = 5.0 * t + np.cumsum(rng.normal(size=t.size))
+    assert (t.size - m + 1) * m > D._SMALL_WORK
+    s = D._window_slopes(t, y, m, direct=False)
+    idx = np.unique(np.linspace(0, s.size - 1, 400).astype(int))
+    want = np.array([D._line(t[i : i + m], y[i : i + m])[0] for i in idx])
+    np.testing.assert_allclose(s[idx], want, rtol=0, atol=1e-9 * np.abs(want).max())
+
+
 def _noisy_corners(n: int):
     t = np.linspace(0.0, 10.0, n)
     y = np.minimum(-t, -0.25 * t - 3.0) + 0.5 * np.maximum(0.0, t - 7.3)
@@ -204,3 +219,12 @@ def test_kinks_memory_is_linear_in_the_number_of_samples():
         np.testing.assert_allclose([k[0] for k in found], [4.0, 7.3], atol=0.01)
         assert peaks[n] < 40 * 8 * n, (n, peaks[n] / (8 * n))
     assert peaks[200_000] < 6 * peaks[50_000], peaks
+
+
+@pytest.mark.parametrize("w", [0, 1, 3, 17, 250])
+def test_sliding_max_is_the_window_maximum_cut_at_the_ends(w):
+    rng = np.random.default_rng(w)
+    for n in (1, 2, 5, 40, 501):
+        a = rng.integers(0, 4, n).astype(float)  # ties on purpose
+        brute = [a[max(0, j - w) : min(n, j + w + 1)].max() for j in range(n)]
+        np.testing.assert_array_equal(D.sliding_max(a, w), brute)

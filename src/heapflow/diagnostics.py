@@ -31,6 +31,7 @@ __all__ = [
     "line_fit",
     "mass_defect",
     "profile_slope",
+    "sliding_max",
     "straight_pieces",
     "trace_fit",
     "traces",
@@ -128,24 +129,36 @@ _BLOCK = 2**18
 #: then grows with the block's span over the window's (about 9 here), not with the
 #: whole signal's (slopes within ~1e-12 of :func:`_line`'s).
 _SPAN = 8
+#: Windows per block of running sums at the most for a noisy signal, whose
+#: windows have at least _NOISY_MIN_WINDOW samples (the default window of a long
+#: one: n // 50 samples).
+_NOISY_ROWS = 4096
+_NOISY_MIN_WINDOW = 32
+#: Jobs this small are fitted directly even for a noisy signal: the running sums
+#: only pay for themselves on longer ones (a grid's 2001 recorded samples).
+_SMALL_WORK = 2**16
 
 
-def _window_slopes(t: np.ndarray, y: np.ndarray, m: int) -> np.ndarray:
+def _window_slopes(
+    t: np.ndarray, y: np.ndarray, m: int, direct: bool = True
+) -> np.ndarray:
     """Least-squares slopes of y(t) over every run of ``m`` consecutive samples (as
     :func:`_line`): element i fits samples i ... i + m - 1.
 
     Memory is O(n) in the number of samples n, whatever ``m``: the windows are
     fitted in blocks of at most :data:`_BLOCK` elements, directly (the arithmetic of
-    :func:`_line`) while the whole job is at most :data:`_DIRECT_WORK` elements, and
-    otherwise from running sums of t, y, t^2 and t y over blocks of ``_SPAN * m``
-    windows (O(n) work; slopes within ~1e-12 of the direct fits, relative to the
-    largest).
+    :func:`_line`) while the whole job is at most :data:`_DIRECT_WORK` elements and
+    either ``direct`` or at most :data:`_SMALL_WORK`, and otherwise from running
+    sums of t, y, t^2 and t y over blocks of ``_SPAN * m`` windows (O(n) work; a
+    noisy signal's blocks of wide windows up to 8 times longer; slopes within
+    ~1e-12 of the direct fits, relative to the largest).
     """
     n_win = t.size - m + 1
     out = np.empty(max(n_win, 0))
     if n_win <= 0:
         return out
-    if n_win * m <= _DIRECT_WORK:
+    work = n_win * m
+    if work <= _DIRECT_WORK and (direct or work <= _SMALL_WORK):
         rows = max(1, _BLOCK // m)
         for a in range(0, n_win, rows):
             b = min(n_win, a + rows)
@@ -156,7 +169,11 @@ def _window_slopes(t: np.ndarray, y: np.ndarray, m: int) -> np.ndarray:
             num = np.einsum("ij,ij->i", dt, yw - yw.mean(axis=1, keepdims=True))
             out[a:b] = np.where(den > 0.0, num / np.where(den > 0.0, den, 1.0), 0.0)
         return out
-    rows = _SPAN * m
+    # A noisy signal's fits (``direct`` False) take blocks up to 8 times longer
+    # (fewer Python steps; the cancellation, growing as (rows / m)^2, stays far
+    # below its threshold).
+    long_blocks = not direct and m >= _NOISY_MIN_WINDOW
+    rows = max(_SPAN * m, min(_NOISY_ROWS, 8 * _SPAN * m)) if long_blocks else _SPAN * m
     for a in range(0, n_win, rows):
         b = min(n_win, a + rows)
         tc = t[a : b + m - 1]
@@ -239,6 +256,24 @@ def _is_clean(t: np.ndarray, y: np.ndarray) -> bool:
     return weak + grey <= 0.05 * len(groups)
 
 
+def sliding_max(a, w: int) -> np.ndarray:
+    """``m[j] = max(a[j - w : j + w + 1])`` (the window cut at the ends), in O(n)
+    time and memory for any ``w`` (van Herk / Gil-Werman: running maxima within
+    blocks of 2 w + 1 samples, forwards and backwards)."""
+    a = np.asarray(a, dtype=float)
+    n, k = a.size, 2 * int(w) + 1
+    if n == 0 or w <= 0:
+        return a.copy()
+    m = -(-(n + 2 * w) // k)
+    b = np.full(m * k, -np.inf)
+    b[w : w + n] = a
+    blocks = b.reshape(m, k)
+    ahead = np.maximum.accumulate(blocks, axis=1).reshape(-1)
+    behind = np.maximum.accumulate(blocks[:, ::-1], axis=1)[:, ::-1].reshape(-1)
+    i = np.arange(n)
+    return np.maximum(behind[i], ahead[i + k - 1])
+
+
 def kinks(
     t,
     y,
@@ -305,7 +340,10 @@ def kinks(
     # for every window at once.
     lo, hi = max(w_end, w), min(n - w_end, n - w)
     if hi > lo:
-        s = _window_slopes(t, y, w + 1)  # s[i]: the line through samples i ... i + w
+        # s[i]: the line through samples i ... i + w. A clean signal's corners can
+        # be as weak as 1e-6 of the slope: fitted as _line does. A noisy one's
+        # threshold, rel_tol = 0.3, is far above the 1e-12 of the running sums.
+        s = _window_slopes(t, y, w + 1, direct=clean)
         sl, sr = s[lo - w : hi - w], s[lo:hi]
         delta[lo:hi] = np.abs(sr - sl)
         scale[lo:hi] = np.maximum(np.abs(sl), np.abs(sr))
@@ -319,11 +357,11 @@ def kinks(
     floor_rel = 1e-9 if clean else 1e-3
     floor = max(abs_tol, floor_rel * float(scale.max()) if scale.size else 0.0)
     hit = (delta > rel_tol * scale) & (delta > floor)
+    # Only a hit that is the largest change within w samples either side can be a
+    # corner (ties kept).
+    hit &= delta >= sliding_max(delta, w)
     found: list[int] = []
     for j in np.flatnonzero(hit):
-        lo, hi = max(0, j - w), min(n, j + w + 1)
-        if delta[j] < delta[lo:hi].max():
-            continue
         if found and j - found[-1] <= w:
             if delta[j] > delta[found[-1]]:
                 found[-1] = int(j)

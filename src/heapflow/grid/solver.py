@@ -879,7 +879,9 @@ def _finish(grid: _Grid, res: _March) -> _March:
     res.n_final = max([grid.n - max(lead - _GUARD, 0), *(a.size for a in res.out_r)])
     if grid.rows:
         cut = grid.n - res.n_final
-        res.R, res.H = (np.ascontiguousarray(q[:, cut:]) for q in grid.rows)
+        # Views, not copies: a copy would double the outputs' memory at the end
+        # of the solve and cost as much as the march of a short run.
+        res.R, res.H = (q[:, cut:] for q in grid.rows)
     else:
         res.R, res.H = pad_outputs(res.out_r, res.out_h, res.n_final)
     res.grown = grid.grown

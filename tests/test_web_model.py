@@ -235,10 +235,11 @@ def test_frame_at_nan_is_the_first_frame(model):
 def test_result_nbytes_counts_the_solution_s_arrays_once(model):
     res = model.result(Scenario(method="grid", dx=0.01, t_max=1.0))
     sol = res.solution
-    fields = sol.r.nbytes + sol.h.nbytes
+    # r and h as the memory they keep alive (a view counts as its base), plus the
+    # series (front, records, diagnostics): not r twice.
+    fields = sum((a if a.base is None else a.base).nbytes for a in (sol.r, sol.h))
     assert res.image is sol.r or np.shares_memory(res.image, sol.r)
-    # r and h, plus the series (front, records, diagnostics): not r twice.
-    assert fields < result_nbytes(res) < fields + sol.r.nbytes
+    assert fields < result_nbytes(res) < 1.5 * fields
 
 
 def test_cache_is_bounded_in_bytes():

@@ -879,15 +879,22 @@ def _finish(grid: _Grid, res: _March) -> _March:
     res.n_final = max([grid.n - max(lead - _GUARD, 0), *(a.size for a in res.out_r)])
     if grid.rows:
         cut = grid.n - res.n_final
-        # Views, not copies: a copy would double the outputs' memory at the end
-        # of the solve and cost as much as the march of a short run.
-        res.R, res.H = (q[:, cut:] for q in grid.rows)
+        # A view of the rows (a copy costs as much as the event detection of a
+        # short run) unless it would keep more than _VIEW_WASTE bytes of cells the
+        # pile never reached alive with the solution.
+        if 16.0 * cut * grid.rows[0].shape[0] <= _VIEW_WASTE:
+            res.R, res.H = (q[:, cut:] for q in grid.rows)
+        else:
+            res.R, res.H = (np.ascontiguousarray(q[:, cut:]) for q in grid.rows)
     else:
         res.R, res.H = pad_outputs(res.out_r, res.out_h, res.n_final)
     res.grown = grid.grown
     return res
 
 
+#: Bytes of bare-bed cells (r and h of every output) that a solution may keep as
+#: part of a view of the march's rows rather than be copied out of them.
+_VIEW_WASTE = 64 * 2**20
 #: Full characteristic steps whose inflows are computed at once (memory: 8 B each).
 _BLOCK_STEPS = 2**18
 #: Steps taken on one view of the grid: the view reaches this many cells beyond the

@@ -3,6 +3,7 @@ carries into its runs: its model, and the units that follow the model's geometry
 
 from __future__ import annotations
 
+import dataclasses
 import gc
 import os
 import re
@@ -14,6 +15,7 @@ import xarray as xr
 
 import heapflow as hf
 from _sweep_helpers import BASE, sweep_text
+from heapflow import config as hf_config
 from heapflow.cli import main
 from heapflow.config import Config
 from heapflow.sweeps import SweepError, execute, make_spec, sweep
@@ -296,12 +298,27 @@ def test_units_follow_the_geometry(tmp_path):
     planar = sweep(hf.Problem(), vary, metrics, out=tmp_path / "planar", workers=1)
     assert on_cone.table["status"].eq("ok").all()
     with xr.open_dataset(tmp_path / "cone" / "results.nc") as ds:
-        assert ds["mass_defect"].attrs["units"] == "L^3"
+        # The model's own units: dimensionless, explained (CF).
+        assert ds.attrs["Conventions"] == "CF-1.10"
+        assert ds["mass_defect"].attrs["units"] == "1"
+        assert "length_scale" in ds.attrs
         assert "radius" in ds["front"].attrs["long_name"]
-    assert on_cone.dataset["mass_defect"].attrs["units"] == "L^3"
-    assert planar.dataset["mass_defect"].attrs["units"] == "L^2"
-    assert planar.dataset["front"].attrs["units"] == "L"
     assert "radius" not in planar.dataset["front"].attrs["long_name"]
+    # Named units: grains are volumes on the cone, areas on the plane.
+    config = hf_config.Config(model=cone.model, units=hf_config.UnitsSpec(length="cm"))
+    in_cm = sweep(
+        config, vary, metrics, out=tmp_path / "cm", workers=1, keep_fields=True
+    )
+    assert in_cm.dataset["mass_defect"].attrs["units"] == "cm3"
+    assert in_cm.dataset["front"].attrs["units"] == "cm"
+    kept = tmp_path / "cm" / "fields" / f"{in_cm.table['hash'].iloc[0]}.nc"
+    with xr.open_dataset(kept) as fields:  # the kept fields name the units too
+        assert fields["x"].attrs["units"] == "cm"
+        assert fields.attrs["Conventions"] == "CF-1.10"
+    plane = dataclasses.replace(config, model=hf.Model())
+    in_cm2 = sweep(plane, vary, metrics, out=tmp_path / "cm2", workers=1)
+    assert in_cm2.dataset["mass_defect"].attrs["units"] == "cm2"
+    assert "length_scale" not in in_cm2.dataset.attrs
 
 
 def test_slope_exponent_measures_the_cone_from_its_feed_ring():

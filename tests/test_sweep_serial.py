@@ -153,7 +153,7 @@ def test_files_dataset_and_fields(tmp_path):
     ds = xr.open_dataset(out / "results.nc")
     assert ds["layer_period"].dims == ("material.v_u", "inflow.r0")
     assert ds["front_at"].dims == ("material.v_u", "inflow.r0", "front_at.t")
-    assert ds["layer_period"].attrs["units"] == "L"
+    assert ds["layer_period"].attrs["units"] == "1"  # the model's length unit
     for _, row in table.iterrows():
         cell = ds.sel(
             {"material.v_u": row["material.v_u"], "inflow.r0": row["inflow.r0"]}

@@ -106,7 +106,7 @@ def run_one(
                     status="failed", error=_error_text(f"metric {spec.name!r}", exc)
                 )
     if keep_fields:
-        fields = sol.to_dataset()
+        fields = sol.to_dataset(units=config.units.mapping())
         fields.attrs["config"] = config_toml
     record["elapsed"] = time.perf_counter() - t0
     return record, fields

@@ -76,9 +76,25 @@ def _coord(values) -> list:
     return [str(list(v)) if isinstance(v, tuple | list) else v for v in values]
 
 
-def _metric_attrs(metric, geometries: list[str]) -> dict[str, str]:
+#: A metric's units in the model's dimensions: (length exponent, time exponent).
+_DIMENSIONS = {"1": (0, 0), "L": (1, 0), "L^2": (2, 0), "L^3": (3, 0), "T": (0, 1)}
+
+
+def cf_units(text: str, units: Mapping[str, str]) -> str:
+    """A metric's units (``"L"``, ``"L^2"``, ``"T"``, ...; real units such as
+    ``"s"`` pass through) as a UDUNITS string in the sweep's ``[units]``: ``"cm2"``
+    for "L^2" with ``length = "cm"``, ``"1"`` for the dimensionless default."""
+    from ..io import derived_units
+
+    if text not in _DIMENSIONS:
+        return text
+    return derived_units(units, *_DIMENSIONS[text])
+
+
+def _metric_attrs(metric, geometries: list[str], units: Mapping[str, str]):
     """``units`` and ``long_name`` of a metric over runs of these geometries."""
     described = {g: metric.describe(g) for g in geometries}
+    described = {g: (cf_units(u, units), n) for g, (u, n) in described.items()}
     units = {u for u, _ in described.values()}
     names = {n for _, n in described.values()}
     long_name = names.pop() if len(names) == 1 else metric.long_name
@@ -111,15 +127,21 @@ def to_dataset(spec: SweepSpec, table):
     dims = [p for p, _ in spec.vary]
     shape = spec.shape
     geometries = sorted({r.config.model.geometry for r in spec.runs_resolved})
+    from ..config import from_dict, to_toml
+    from ..io import CONVENTIONS, LENGTH_SCALE, TIME_SCALE
+
+    base = from_dict(spec.base)
+    units = base.units.mapping()
     coords: dict[str, Any] = {p: (p, _coord(v)) for p, v in spec.vary}
     data: dict[str, Any] = {}
     for m in spec.metrics:
         cols = list(m.columns())
         values = table[cols].to_numpy(dtype=float)
         if m.func is not None:
-            attrs = {"units": "", "long_name": f"user metric {m.key}"}
+            # A user's function: its units are not known, so none are claimed.
+            attrs = {"long_name": f"user metric {m.key}"}
         else:
-            attrs = _metric_attrs(METRICS[m.name], geometries)
+            attrs = _metric_attrs(METRICS[m.name], geometries, units)
         attrs["metric"] = m.key
         if m.func is not None or METRICS[m.name].dim is None:
             data[m.name] = (dims, values[:, 0].reshape(shape), attrs)
@@ -143,13 +165,17 @@ def to_dataset(spec: SweepSpec, table):
         table["elapsed"].to_numpy(dtype=float).reshape(shape),
         {"units": "s", "long_name": "wall time of the run on its worker"},
     )
-    from ..config import from_dict, to_toml
-
     attrs = {
-        "base_config": to_toml(from_dict(spec.base)),
+        "Conventions": CONVENTIONS,
+        "title": "heapflow parameter sweep",
+        "source": f"heapflow {__version__}",
+        "base_config": to_toml(base),
         "version": __version__,
-        "Conventions": "heapflow sweep: lengths in [L], times in [T]",
     }
+    if units["length"] == "1":
+        attrs["length_scale"] = LENGTH_SCALE
+    if units["time"] == "1":
+        attrs["time_scale"] = TIME_SCALE
     return xr.Dataset(data, coords=coords, attrs=attrs)
 
 

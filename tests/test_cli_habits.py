@@ -101,8 +101,11 @@ def test_exact_numbers_have_units(capsys, case):
     report = _json(capsys, case)
     units = report["units"]
     for name in [*report["material"], *report["inflow"], *report["headline"]]:
-        assert units[name] in ("L", "T", "L/T", "-"), name
-    assert units["layer_width" if case != "linear" else "v_d"] in ("L", "L/T")
+        assert units[name] in ("length", "time", "length/time", "-"), name
+    assert units["layer_width" if case != "linear" else "v_d"] in (
+        "length",
+        "length/time",
+    )
     assert main(["exact", case]) == 0
     out = capsys.readouterr().out
     headline = out.split("Headline numbers")[1].split("\n\n")[0]
@@ -110,8 +113,8 @@ def test_exact_numbers_have_units(capsys, case):
     for name in report["headline"]:
         (row,) = [ln for ln in headline.splitlines() if ln.startswith(name + " ")]
         assert row.split()[-1] == f"[{units[name]}]", row
-    assert "theta_f=0.5 [-]" in out and "[L/T]" in out.splitlines()[0]
-    assert "dx_f/dt [L/T]" in out
+    assert "theta_f=0.5 [-]" in out and "[length/time]" in out.splitlines()[0]
+    assert "dx_f/dt [length/time]" in out
 
 
 # ------------------------------------------------------------------------ run
@@ -140,11 +143,11 @@ def test_run_prints_a_summary(tmp_path, capsys, method):
     text = capsys.readouterr().out
     sol = hio.load(out / "solution.nc")
     if method == "grid":
-        assert "grid, dx = 0.02 [L]" in text
+        assert "grid, dx = 0.02 [length]" in text
     else:
         (n,) = re.findall(r"exact, (\d+) events", text)
         assert int(n) == len(sol.events) > 0
-    (front,) = re.findall(r"x_f = (\S+) \[L\]", text)
+    (front,) = re.findall(r"x_f = (\S+) \[length\]", text)
     assert float(front) == pytest.approx(sol.front[-1], rel=1e-5)
     (defect,) = re.findall(r"mass defect: (\S+) of the grains poured", text)
     assert 0 <= float(defect) < 1e-6
@@ -207,7 +210,7 @@ def test_summary_mass_defect_is_relative():
     )
     text = RunResult(Path("out"), fake, ("a.png",), 1.5).summary()
     assert "exact, 3 events" in text and "0.001 of the grains poured" in text
-    assert "x_f = -0.5 [L]" in text and "wrote out/: a.png" in text
+    assert "x_f = -0.5 [length]" in text and "wrote out/: a.png" in text
 
 
 # --------------------------------------------------------------------- config

@@ -100,13 +100,13 @@ def _add_exact(sub) -> None:
         "--v",
         type=float,
         default=field_default(Material, "v"),
-        help="downhill speed v [L/T]",
+        help="downhill speed v [length/time]",
     )
     p.add_argument(
         "--v-u",
         type=float,
         default=field_default(Material, "v_u"),
-        help="uphill speed v_u [L/T]",
+        help="uphill speed v_u [length/time]",
     )
     p.add_argument(
         "--theta-f",
@@ -119,25 +119,25 @@ def _add_exact(sub) -> None:
     p.add_argument(
         "--r0",
         type=float,
-        help="input thickness r0 [L] (empty, critical) (default: "
+        help="input thickness r0 [length] (empty, critical) (default: "
         f"{field_default(ConstantInflow, 'r0')})",
     )
     p.add_argument(
         "--v0",
         type=float,
-        help="input growth rate v0 [L/T] (linear) (default: "
+        help="input growth rate v0 [length/time] (linear) (default: "
         f"{field_default(LinearInflow, 'v0')})",
     )
     p.add_argument(
         "--d",
         type=float,
-        help="size of the critical pile d > 0 [L] (critical) (default: "
+        help="size of the critical pile d > 0 [length] (critical) (default: "
         f"{field_default(CriticalPile, 'd')})",
     )
     p.add_argument(
         "--t-max",
         type=float,
-        help="last event time to list, > 0 [T] (default: t8; 1 for 'linear')",
+        help="last event time to list, > 0 [time] (default: t8; 1 for 'linear')",
     )
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p.set_defaults(func=_run_exact)
@@ -145,22 +145,22 @@ def _add_exact(sub) -> None:
 
 #: Units of the headline numbers ("-": a slope, a tangent).
 UNITS = {
-    "v": "L/T",
-    "v_u": "L/T",
+    "v": "length/time",
+    "v_u": "length/time",
     "theta_f": "-",
-    "r0": "L",
-    "v0": "L/T",
-    "d": "L",
-    "layer_width": "L",
-    "layer_thickness": "L",
-    "t1": "T",
-    "t2": "T",
-    "v_d": "L/T",
-    "v0_star": "L/T",
+    "r0": "length",
+    "v0": "length/time",
+    "d": "length",
+    "layer_width": "length",
+    "layer_thickness": "length",
+    "t1": "time",
+    "t2": "time",
+    "v_d": "length/time",
+    "v0_star": "length/time",
     "static_slope": "-",
     "rolling_slope": "-",
-    "motionless_interval": "T",
-    "critical_d": "L",
+    "motionless_interval": "time",
+    "critical_d": "length",
 }
 
 
@@ -178,9 +178,9 @@ def _exact_report(args) -> dict:
     # The closed forms need r0, v0 and d > 0 (the library's own messages say >= 0
     # for r0 and d, which the dataclasses allow): name the flag and the true range.
     for flag, value, what in (
-        ("--r0", args.r0, "input thickness [L]"),
-        ("--v0", args.v0, "input growth rate [L/T]"),
-        ("--d", args.d, "size of the critical pile [L]"),
+        ("--r0", args.r0, "input thickness [length]"),
+        ("--v0", args.v0, "input growth rate [length/time]"),
+        ("--d", args.d, "size of the critical pile [length]"),
     ):
         if value is not None and not (math.isfinite(value) and value > 0):
             hint = (
@@ -315,7 +315,7 @@ def _run_exact(args) -> int:
         out.append("Events")
         out.append(
             _table(
-                ("label", "t [T]", "x [L]", "kind"),
+                ("label", "t [time]", "x [length]", "kind"),
                 [
                     (e["label"], _fmt(e["t"]), _fmt(e["x"]), e["kind"])
                     for e in report["events"]
@@ -326,7 +326,7 @@ def _run_exact(args) -> int:
     out.append("Front")
     out.append(
         _table(
-            ("t_start [T]", "t_end [T]", "dx_f/dt [L/T]", "kind"),
+            ("t_start [time]", "t_end [time]", "dx_f/dt [length/time]", "kind"),
             [
                 (_fmt(f["t_start"]), _fmt(f["t_end"]), _fmt(f["velocity"]), f["kind"])
                 for f in report["front"]

@@ -59,7 +59,7 @@ class RunResult:
 
         sol = self.solution
         if sol.method == "grid":
-            how = f"grid, dx = {sol.options['dx']:.4g} [L]"
+            how = f"grid, dx = {sol.options['dx']:.4g} [length]"
         else:
             how = f"exact, {len(sol.events)} events"
         defect = np.asarray(sol.diagnostics["mass_defect"], dtype=float)
@@ -70,8 +70,8 @@ class RunResult:
         rel = float(np.max(np.abs(defect[some]) / poured[some])) if some.any() else 0.0
         return "\n".join(
             [
-                f"heapflow run: {how}, t_end = {sol.t[-1]:.6g} [T]",
-                f"  front at t_end: x_f = {sol.front[-1]:.6g} [L]",
+                f"heapflow run: {how}, t_end = {sol.t[-1]:.6g} [time]",
+                f"  front at t_end: x_f = {sol.front[-1]:.6g} [length]",
                 f"  mass defect: {rel:.2g} of the grains poured (largest over t)",
                 f"  wall time: {self.wall_time:.3g} s",
                 f"  wrote {self.out}/: " + ", ".join(self.files),

@@ -113,36 +113,32 @@ class Terminated(BaseException):
 # --------------------------------------------------------------------- files
 
 
-def atomic_write_text(path: str | Path, text: str) -> None:
-    """Write ``text`` (UTF-8) to ``path`` through a temporary file in the same folder,
-    flushed to disk and renamed (:func:`os.replace`): a reader sees the old file or
-    the new one, never a part of it. The temporary file is removed on failure."""
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}-{uuid.uuid4().hex[:8]}")
-    try:
-        with open(tmp, "w", encoding="utf-8") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
-
-
-def _create_text(path: Path, text: str) -> None:
-    """Write ``path`` only if it does not exist (a hard link is exclusive and atomic);
-    raises FileExistsError otherwise."""
+def _publish(path: Path, text: str, place) -> None:
+    """Write ``text`` (UTF-8) to a temporary file beside ``path``, flushed to disk,
+    then ``place(tmp, path)``; the temporary file is removed in any case."""
     tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}-{uuid.uuid4().hex[:8]}")
     try:
         with open(tmp, "x", encoding="utf-8") as fh:
             fh.write(text)
             fh.flush()
             os.fsync(fh.fileno())
-        os.link(tmp, path)
+        place(tmp, path)
     finally:
         with contextlib.suppress(FileNotFoundError):
             tmp.unlink()
+
+
+def atomic_write_text(path: str | Path, text: str) -> None:
+    """Write ``text`` (UTF-8) to ``path`` through a temporary file in the same folder,
+    flushed to disk and renamed (:func:`os.replace`): a reader sees the old file or
+    the new one, never a part of it. The temporary file is removed on failure."""
+    _publish(Path(path), text, os.replace)
+
+
+def _create_text(path: Path, text: str) -> None:
+    """Write ``path`` only if it does not exist (a hard link is exclusive and atomic);
+    raises FileExistsError otherwise."""
+    _publish(path, text, os.link)
 
 
 def file_entry(path: str | Path) -> dict[str, Any]:
